@@ -1,0 +1,7 @@
+"""`python -m hexrl` is the `hexrl` command."""
+
+import sys
+
+from hexrl.cli import main
+
+sys.exit(main())

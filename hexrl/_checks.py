@@ -1,0 +1,52 @@
+"""Argument checks shared by the public entry points; each error names the argument."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+import torch
+
+
+def check_choice(name: str, value: object, choices: Iterable[str]) -> None:
+    """Raises ValueError unless `value` is one of `choices`, suggesting the nearest one."""
+    choices = list(choices)
+    if value in choices:
+        return
+    hint = difflib.get_close_matches(str(value), choices, n=1)
+    suggestion = f"; did you mean {hint[0]!r}?" if hint else ""
+    raise ValueError(f"{name} must be one of {choices}, got {value!r}{suggestion}")
+
+
+def check_positive_int(name: str, value: object) -> None:
+    """Raises TypeError for a non-integer and ValueError for an integer below 1."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an int >= 1, got {value!r} ({type(value).__name__})")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+
+
+def check_tensor(
+    name: str, x: object, shape: tuple[int, ...], device: torch.device
+) -> torch.Tensor:
+    """Checks that `x` is a finite floating-point tensor of `shape` on `device`.
+
+    Returns:
+        `x` itself.
+
+    Raises:
+        TypeError: `x` is not a tensor, or not floating point.
+        ValueError: wrong shape, wrong device, or a NaN or infinite entry.
+    """
+    if not isinstance(x, torch.Tensor):
+        raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}")
+    if tuple(x.shape) != shape:
+        raise ValueError(f"{name} must have shape {list(shape)}, got {list(x.shape)}")
+    if not x.dtype.is_floating_point:
+        raise TypeError(f"{name} must be a floating-point tensor, got dtype {x.dtype}")
+    if x.device != device:
+        raise ValueError(f"{name} must be on device {device}, got {x.device}")
+    if not torch.isfinite(x).all():
+        bad = (~torch.isfinite(x)).nonzero()[0].tolist()
+        raise ValueError(f"{name} must be finite, got {x[tuple(bad)].item()} at index {bad}")
+    return x

@@ -1,0 +1,198 @@
+"""The `"mujoco"` backend: MuJoCo's C engine, N states stepped by `mujoco.rollout`.
+
+One `MjModel`, one `MjData` per worker thread and a persistent `mujoco.rollout.Rollout` thread
+pool. The N env states live in one `[N, nstate]` array of MuJoCo's full physics state; a control
+step is one `rollout` call of `num_substeps` physics steps over all N, so no Python runs
+between substeps and the C threads share the batch.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+import torch
+
+from hexrl._checks import check_positive_int
+from hexrl.envs.physics import (
+    CONTROL_DT,
+    HEXAPOD_XML,
+    JOINT_QPOS,
+    JOINT_QVEL,
+    NUM_LEGS,
+    PhysicsBackend,
+    Trajectory,
+    register_backend,
+)
+
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+
+
+def available_cores() -> int:
+    """The number of cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+class MujocoBackend(PhysicsBackend):
+    """N hexapods on MuJoCo's CPU engine with a persistent thread pool.
+
+    Args:
+        num_envs: N, the number of envs stepped together.
+        num_threads: worker threads of the pool; default: the cores this process may use.
+            Results do not depend on it: each env is simulated by one thread at a time.
+        model_path: the MJCF file; default: the package's `hexapod.xml`.
+        device: must be "cpu".
+
+    Examples:
+        >>> import torch
+        >>> b = MujocoBackend(num_envs=2, num_threads=1)
+        >>> b.step(torch.zeros(2, 18, dtype=torch.float64)).tolist()
+        [False, False]
+        >>> b.qpos.shape
+        torch.Size([2, 25])
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        num_threads: int | None = None,
+        model_path: str | Path | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        check_positive_int("num_envs", num_envs)
+        if num_threads is not None:
+            check_positive_int("num_threads", num_threads)
+        self.device = torch.device(device)
+        if self.device.type != "cpu":
+            raise ValueError(f"device must be 'cpu' for backend 'mujoco', got {device!r}")
+        self.model = mujoco.MjModel.from_xml_path(str(model_path or HEXAPOD_XML))
+        substeps = CONTROL_DT / self.model.opt.timestep
+        if abs(substeps - round(substeps)) > 1e-9:
+            raise ValueError(
+                f"the model's timestep {self.model.opt.timestep} s must divide the "
+                f"{CONTROL_DT} s control period"
+            )
+        self.num_envs = num_envs
+        self.num_substeps = round(substeps)
+        self.num_threads = num_threads or available_cores()
+        self._datas = [mujoco.MjData(self.model) for _ in range(self.num_threads)]
+        # nthread=0 runs on the calling thread, which is what one thread means.
+        self._pool = mujoco.rollout.Rollout(nthread=self.num_threads if self.num_threads > 1 else 0)
+        self._initial = self._initial_state()
+        nq, nv, size = self.model.nq, self.model.nv, self._initial.size
+        self._qpos_cols = slice(1, 1 + nq)  # full physics state: time, qpos, qvel, ...
+        self._qvel_cols = slice(1 + nq, 1 + nq + nv)
+        self._models = [self.model] * num_envs
+        self._state = np.tile(self._initial, (num_envs, 1))
+        self._contact = np.zeros((num_envs, NUM_LEGS), dtype=bool)
+        self._ctrl = np.zeros((num_envs, self.num_substeps, self.model.nu))
+        self._out_state = np.zeros((num_envs, self.num_substeps, size))
+        self._out_sensor = np.zeros((num_envs, self.num_substeps, self.model.nsensordata))
+        # Torch views of the numpy buffers: no copy when the task reads them.
+        self._qpos = torch.from_numpy(self._state[:, self._qpos_cols])
+        self._qvel = torch.from_numpy(self._state[:, self._qvel_cols])
+        self._contact_t = torch.from_numpy(self._contact)
+
+    def _initial_state(self) -> np.ndarray:
+        data = mujoco.MjData(self.model)
+        state = np.zeros(mujoco.mj_stateSize(self.model, _FULL))
+        mujoco.mj_getState(self.model, data, state, _FULL)
+        return state
+
+    def _chunk(self, batch: int) -> int:
+        # Small chunks keep both threads busy to the end of each call; measured in
+        # benchmarks/env_throughput.py, a chunk of 2-4 envs beats rollout's default of N/20.
+        return max(1, batch // (self.num_threads * 32))
+
+    def _start_states(self, joint_pos: np.ndarray, joint_vel: np.ndarray) -> np.ndarray:
+        state = np.tile(self._initial, (len(joint_pos), 1))
+        state[:, self._qpos_cols][:, JOINT_QPOS] += joint_pos
+        state[:, self._qvel_cols][:, JOINT_QVEL] += joint_vel
+        return state
+
+    def reset(self, mask: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor) -> None:
+        rows = mask.numpy()
+        self._state[rows] = self._start_states(joint_pos.numpy()[rows], joint_vel.numpy()[rows])
+        self._contact[rows] = False
+
+    def _rollout(self, start, ctrl, state, sensor) -> None:
+        batch = len(start)
+        models = self._models if batch == self.num_envs else [self.model] * batch
+        self._pool.rollout(
+            models,
+            self._datas,
+            start,
+            ctrl,
+            skip_checks=True,
+            nstep=ctrl.shape[1],
+            state=state,
+            sensordata=sensor,
+            chunk_size=self._chunk(batch),
+        )
+
+    def _finite_and_on_time(self, state: np.ndarray, start_time: np.ndarray) -> np.ndarray:
+        # After an instability warning MuJoCo resets the data and rollout stops stepping it,
+        # so its clock falls behind: the clock catches warnings, isfinite catches NaNs.
+        expected = start_time + self.num_substeps * self.model.opt.timestep
+        on_time = np.abs(state[..., 0] - expected) < 0.5 * self.model.opt.timestep
+        return on_time & np.isfinite(state).all(-1)
+
+    def step(self, target: torch.Tensor) -> torch.Tensor:
+        self._ctrl[:] = target.numpy()[:, None, :]
+        self._rollout(self._state, self._ctrl, self._out_state, self._out_sensor)
+        end = self._out_state[:, -1]
+        ok = self._finite_and_on_time(end, self._state[:, 0])
+        np.copyto(self._state, end, where=ok[:, None])
+        np.greater(self._out_sensor[:, -1, :NUM_LEGS], 0, out=self._contact)
+        self._contact &= ok[:, None]
+        return torch.from_numpy(~ok)
+
+    @property
+    def qpos(self) -> torch.Tensor:
+        return self._qpos
+
+    @property
+    def qvel(self) -> torch.Tensor:
+        return self._qvel
+
+    @property
+    def contact(self) -> torch.Tensor:
+        return self._contact_t
+
+    def run_episodes(
+        self, target: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor
+    ) -> Trajectory:
+        batch, steps, _ = target.shape
+        sub = self.num_substeps
+        start = self._start_states(joint_pos.numpy(), joint_vel.numpy())
+        ctrl = np.repeat(target.numpy(), sub, axis=1)
+        out = np.empty((batch, steps * sub, start.shape[1]))
+        sensor = np.empty((batch, steps * sub, self.model.nsensordata))
+        self._rollout(start, ctrl, out, sensor)
+        states = np.concatenate([start[:, None], out[:, sub - 1 :: sub]], axis=1)  # [B, T+1, S]
+        ok = self._finite_and_on_time(states[:, 1:], states[:, :-1, 0])  # [B, T]
+        good = np.logical_and.accumulate(ok, axis=1)
+        contact = (sensor[:, sub - 1 :: sub, :NUM_LEGS] > 0) & good[..., None]
+        diverged = ~good & np.concatenate([np.ones((batch, 1), bool), good[:, :-1]], axis=1)
+        if not good.all():
+            # Freeze each diverged episode at its last good state, as `step` does.
+            last_good = np.maximum.accumulate(np.where(good, np.arange(1, steps + 1), 0), axis=1)
+            index = np.concatenate([np.zeros((batch, 1), int), last_good], axis=1)
+            states = np.take_along_axis(states, index[..., None], axis=1)
+        return Trajectory(
+            qpos=torch.from_numpy(np.ascontiguousarray(states[..., self._qpos_cols])),
+            qvel=torch.from_numpy(np.ascontiguousarray(states[..., self._qvel_cols])),
+            contact=torch.from_numpy(contact),
+            diverged=torch.from_numpy(diverged),
+        )
+
+    def close(self) -> None:
+        if self._pool.rollout_ is not None:
+            self._pool.close()
+
+
+register_backend("mujoco", MujocoBackend)

@@ -1,0 +1,151 @@
+"""The physics backend interface and its registry.
+
+A backend simulates N hexapods from one model and knows nothing of rewards, observations or
+episodes: `HexapodTask` builds those from what a backend reports. All tensors cross the
+interface as torch tensors on the backend's device, so a GPU backend can hand over its arrays
+without a host round trip.
+
+Layout of a backend's generalized coordinates (fixed by `assets/hexapod.xml`):
+`qpos` is `[x, y, z, qw, qx, qy, qz, 18 joint angles]` (torso position in metres, torso
+orientation, joint angles in radians in leg-major order), `qvel` is `[6 torso velocities,
+18 joint velocities]`.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from hexrl._checks import check_choice
+
+HEXAPOD_XML = Path(__file__).parent / "assets" / "hexapod.xml"
+"""The MJCF model every backend loads by default."""
+
+CONTROL_DT = 0.015
+"""Seconds per control step (one frame)."""
+NUM_JOINTS = 18
+NUM_LEGS = 6
+JOINT_QPOS = slice(7, 7 + NUM_JOINTS)
+"""Where the 18 joint angles sit in `qpos`."""
+JOINT_QVEL = slice(6, 6 + NUM_JOINTS)
+"""Where the 18 joint velocities sit in `qvel`."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Whole episodes run by `PhysicsBackend.run_episodes`, sampled once per control step.
+
+    After a divergence the state stays at the last finite one and the contact flags are False,
+    exactly as stepping the same controls one at a time leaves them.
+
+    Attributes:
+        qpos: `[B, T + 1, 25]` float64, index 0 the initial state.
+        qvel: `[B, T + 1, 24]` float64.
+        contact: `[B, T, 6]` bool, per leg, from the last physics substep of each control step.
+        diverged: `[B, T]` bool, True at the control step where an episode's physics diverged
+            (at most once per episode).
+    """
+
+    qpos: torch.Tensor
+    qvel: torch.Tensor
+    contact: torch.Tensor
+    diverged: torch.Tensor
+
+
+class PhysicsBackend(abc.ABC):
+    """Steps N independent hexapods, one control period at a time or whole episodes at once.
+
+    Subclasses set `num_envs`, `device` and `num_substeps` and implement the abstract methods.
+    """
+
+    num_envs: int
+    device: torch.device
+    num_substeps: int
+    """Physics steps per 15 ms control step."""
+
+    @abc.abstractmethod
+    def reset(self, mask: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor) -> None:
+        """Puts the masked envs in the initial pose, offset by the given joint state.
+
+        The initial pose is the model's: torso at (0, 0, 0.15) m, level and at rest, time 0.
+
+        Args:
+            mask: `[N]` bool, the envs to reset; the others are left alone.
+            joint_pos: `[N, 18]` float64 joint angles added to the zero pose (radians); only
+                masked rows are read.
+            joint_vel: `[N, 18]` float64 joint velocities (rad/s); only masked rows are read.
+        """
+
+    @abc.abstractmethod
+    def step(self, target: torch.Tensor) -> torch.Tensor:
+        """Advances every env by one control period, holding the joint targets.
+
+        An env whose physics diverges (a NaN, or the engine's instability warning) keeps its
+        state from before the step and reports no contact.
+
+        Args:
+            target: `[N, 18]` float64 joint targets in radians.
+
+        Returns:
+            `[N]` bool, True for the envs that diverged during this step.
+        """
+
+    @property
+    @abc.abstractmethod
+    def qpos(self) -> torch.Tensor:
+        """`[N, 25]` float64 generalized positions after the last step or reset."""
+
+    @property
+    @abc.abstractmethod
+    def qvel(self) -> torch.Tensor:
+        """`[N, 24]` float64 generalized velocities after the last step or reset."""
+
+    @property
+    @abc.abstractmethod
+    def contact(self) -> torch.Tensor:
+        """`[N, 6]` bool, per leg, whether its lower segment touched anything in the last step."""
+
+    @abc.abstractmethod
+    def run_episodes(
+        self, target: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor
+    ) -> Trajectory:
+        """Runs B open-loop episodes from the initial pose; the N stepped envs are untouched.
+
+        The result is bitwise identical to resetting B envs with the same joint offsets and
+        calling `step` T times.
+
+        Args:
+            target: `[B, T, 18]` float64 joint targets, one row per control step.
+            joint_pos: `[B, 18]` float64 initial joint offsets.
+            joint_vel: `[B, 18]` float64 initial joint velocities.
+        """
+
+    def close(self) -> None:  # noqa: B027 (optional hook: most backends have nothing to free)
+        """Frees threads or device memory; the backend can't be used afterwards."""
+
+
+_BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {}
+
+
+def register_backend(name: str, factory: Callable[..., PhysicsBackend]) -> None:
+    """Makes `factory(num_envs=..., **kwargs)` available as `make_backend(name, ...)`."""
+    _BACKENDS[name] = factory
+
+
+def available_backends() -> list[str]:
+    """The registered backend names."""
+    return sorted(_BACKENDS)
+
+
+def make_backend(name: str, *, num_envs: int, **kwargs: object) -> PhysicsBackend:
+    """Builds the backend registered under `name`.
+
+    Raises:
+        ValueError: no backend has that name.
+    """
+    check_choice("backend", name, available_backends())
+    return _BACKENDS[name](num_envs=num_envs, **kwargs)

@@ -1,0 +1,196 @@
+"""The locomotion task of Brych & Cully, on top of any physics backend.
+
+An episode is 333 control steps of 15 ms (5 s). The reward of a step is the torso's forward (x)
+displacement, so the return is the distance walked. Open-loop controllers observe the time
+modulo a 1 s period, closed-loop ones the 18 joint angles. Actions are 18 values in radians,
+clipped to [-1, 1] and mapped to joint targets with the paper's sign rule (hexapod-facts §2.1):
+target_i = +a_i for the hip pitch joints (i mod 3 == 1) and -a_i for the others.
+
+`HexapodTask` keeps the per-env episode bookkeeping (steps, start position, contact counts) so
+that the TorchRL env and the Gymnasium env share one definition of the task.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from hexrl._checks import check_choice
+from hexrl.envs.physics import JOINT_QPOS, NUM_JOINTS, NUM_LEGS, PhysicsBackend
+
+CONTROLLERS = ("open_loop", "closed_loop")
+EPISODE_STEPS = 333
+"""Control steps per episode: 5 s at 15 ms, as the paper counts frames."""
+DEFAULT_RESET_NOISE = {"open_loop": 0.0, "closed_loop": 0.1}
+"""The paper's reset noise scale per controller (ppo_cpp `--rn`, hexapod-facts §3)."""
+_CONTROL_MS, _PERIOD_MS = 15, 1000
+_TARGET_SIGN = torch.tensor([-1.0, 1.0, -1.0] * NUM_LEGS, dtype=torch.float64)
+
+
+def action_to_target(action: torch.Tensor) -> torch.Tensor:
+    """Maps actions to joint targets: clipped to [-1, 1] rad, then the paper's sign rule.
+
+    Args:
+        action: `[..., 18]` floating-point actions.
+
+    Returns:
+        `[..., 18]` float64 joint targets in radians.
+    """
+    return action.to(torch.float64).clamp(-1.0, 1.0) * _TARGET_SIGN.to(action.device)
+
+
+def clock(steps: torch.Tensor) -> torch.Tensor:
+    """The open-loop observation: time since reset modulo the 1 s period.
+
+    Computed from integer milliseconds, so it is exact and the same on every backend.
+
+    Args:
+        steps: `[...]` int64 control steps since reset.
+
+    Returns:
+        `[..., 1]` float32 seconds in [0, 1).
+    """
+    return ((steps * _CONTROL_MS) % _PERIOD_MS).to(torch.float32).div(_PERIOD_MS).unsqueeze(-1)
+
+
+def observation_dim(controller: str) -> int:
+    """O, the observation size: 1 for open loop, 18 for closed loop."""
+    check_choice("controller", controller, CONTROLLERS)
+    return 1 if controller == "open_loop" else NUM_JOINTS
+
+
+class Transition(NamedTuple):
+    """What one control step of N envs produced.
+
+    Attributes:
+        reward: `[N]` float32 forward displacement of the torso in metres.
+        contact: `[N, 6]` bool per-leg contact flags.
+        diverged: `[N]` bool, the physics diverged (the env's state was kept from before).
+        truncated: `[N]` bool, the episode reached its 333 steps.
+    """
+
+    reward: torch.Tensor
+    contact: torch.Tensor
+    diverged: torch.Tensor
+    truncated: torch.Tensor
+
+
+class HexapodTask:
+    """N episodes of the hexapod task over one backend.
+
+    Args:
+        backend: the physics of the N envs.
+        controller: "open_loop" or "closed_loop".
+        reset_noise_scale: the joint angles and velocities at reset get U(-1, 1) times this
+            added; default 0.1 for closed loop and 0 for open loop, as in the paper.
+        seed: seeds the reset noise. Env i draws from its own stream, so its episodes do not
+            depend on N or on the other envs.
+    """
+
+    def __init__(
+        self,
+        backend: PhysicsBackend,
+        controller: str,
+        *,
+        reset_noise_scale: float | None = None,
+        seed: int | None = None,
+    ) -> None:
+        check_choice("controller", controller, CONTROLLERS)
+        if reset_noise_scale is None:
+            reset_noise_scale = DEFAULT_RESET_NOISE[controller]
+        if not (isinstance(reset_noise_scale, int | float) and reset_noise_scale >= 0):
+            raise ValueError(f"reset_noise_scale must be a number >= 0, got {reset_noise_scale!r}")
+        self.backend = backend
+        self.controller = controller
+        self.reset_noise_scale = float(reset_noise_scale)
+        n, device = backend.num_envs, backend.device
+        self.steps = torch.zeros(n, dtype=torch.int64, device=device)
+        self.contact_count = torch.zeros(n, NUM_LEGS, dtype=torch.int64, device=device)
+        self._x_start = torch.zeros(n, dtype=torch.float64, device=device)
+        self._x = torch.zeros(n, dtype=torch.float64, device=device)
+        self.seed(seed)
+
+    def seed(self, seed: int | None) -> None:
+        """Restarts the reset-noise stream of every env from `seed`."""
+        children = np.random.SeedSequence(seed).spawn(self.backend.num_envs)
+        self._rngs = [np.random.default_rng(child) for child in children]
+
+    def _reset_noise(self, rows: torch.Tensor) -> torch.Tensor:
+        noise = torch.zeros(self.backend.num_envs, 2 * NUM_JOINTS, dtype=torch.float64)
+        if self.reset_noise_scale > 0:
+            # One generator per env keeps env i's noise independent of N, at the price of a
+            # Python loop that runs once per episode, not per step.
+            for i in rows.nonzero().flatten().tolist():
+                noise[i] = torch.from_numpy(self._rngs[i].uniform(-1.0, 1.0, 2 * NUM_JOINTS))
+            noise *= self.reset_noise_scale
+        return noise.to(self.backend.device)
+
+    def reset(self, mask: torch.Tensor | None = None) -> None:
+        """Starts new episodes in the masked envs (`[N]` bool; default all)."""
+        if mask is None:
+            mask = torch.ones(self.backend.num_envs, dtype=torch.bool, device=self.backend.device)
+        noise = self._reset_noise(mask.cpu())
+        self.backend.reset(mask, noise[:, :NUM_JOINTS], noise[:, NUM_JOINTS:])
+        self.steps.masked_fill_(mask, 0)
+        self.contact_count.masked_fill_(mask[:, None], 0)
+        x = self.backend.qpos[:, 0]
+        self._x_start = torch.where(mask, x, self._x_start)
+        self._x = torch.where(mask, x, self._x)
+
+    def step(self, action: torch.Tensor) -> Transition:
+        """Applies `[N, 18]` actions (trusted: the envs check them) for one control step."""
+        diverged = self.backend.step(action_to_target(action))
+        x = self.backend.qpos[:, 0].clone()
+        reward = (x - self._x).to(torch.float32)
+        self._x = x
+        self.steps += 1
+        contact = self.backend.contact.clone()
+        self.contact_count += contact
+        return Transition(reward, contact, diverged.clone(), self.steps >= EPISODE_STEPS)
+
+    def observation(self) -> torch.Tensor:
+        """`[N, O]` float32: the clock (open loop) or the joint angles (closed loop)."""
+        if self.controller == "open_loop":
+            return clock(self.steps)
+        return self.backend.qpos[:, JOINT_QPOS].to(torch.float32)
+
+    def distance(self) -> torch.Tensor:
+        """`[N]` float32 metres walked along x since the episode started."""
+        return (self._x - self._x_start).to(torch.float32)
+
+    def descriptor(self) -> torch.Tensor:
+        """`[N, 6]` float32 fraction of the episode's steps each leg touched something."""
+        steps = self.steps.clamp(min=1).to(torch.float32)
+        return self.contact_count.to(torch.float32) / steps[:, None]
+
+    def run_open_loop(self, action: torch.Tensor) -> TensorDict:
+        """Runs B whole open-loop episodes in one backend call.
+
+        Each episode starts from the noise-free initial pose, so the result is bitwise the one
+        of stepping an env with `reset_noise_scale=0` through the same actions.
+
+        Args:
+            action: `[B, T, 18]` actions, T <= 333 (the env has checked them).
+
+        Returns:
+            TensorDict of batch `[B]` with `distance` `[B]` float32, `descriptor` `[B, 6]`
+            float32, `diverged` `[B]` bool, and the final `qpos` `[B, 25]` and `qvel` `[B, 24]`
+            float64.
+        """
+        batch, steps, _ = action.shape
+        zeros = torch.zeros(batch, NUM_JOINTS, dtype=torch.float64, device=action.device)
+        traj = self.backend.run_episodes(action_to_target(action), zeros, zeros)
+        diverged = traj.diverged.any(1)
+        num_steps = torch.where(diverged, traj.diverged.to(torch.int64).argmax(1) + 1, steps)
+        descriptor = traj.contact.sum(1).to(torch.float32) / num_steps.to(torch.float32)[:, None]
+        return TensorDict(
+            distance=(traj.qpos[:, -1, 0] - traj.qpos[:, 0, 0]).to(torch.float32),
+            descriptor=descriptor,
+            diverged=diverged,
+            qpos=traj.qpos[:, -1],
+            qvel=traj.qvel[:, -1],
+            batch_size=[batch],
+        )

@@ -1,0 +1,42 @@
+"""Shared factories: small, seeded envs and action sequences."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+import hexrl
+
+
+def random_actions(batch: int, steps: int, seed: int = 0, scale: float = 1.0) -> torch.Tensor:
+    """`[batch, steps, 18]` float32 actions, uniform in [-scale, scale]."""
+    g = torch.Generator().manual_seed(seed)
+    return (torch.rand(batch, steps, 18, generator=g) * 2 - 1) * scale
+
+
+def step_through(env: hexrl.HexapodEnv, action: torch.Tensor):
+    """Resets `env` and steps it through `[N, T, 18]` actions; returns the stacked `next` tds."""
+    td = env.reset()
+    outs = []
+    for t in range(action.shape[1]):
+        td["action"] = action[:, t]
+        td = env.step(td)
+        outs.append(td["next"].clone())
+        td = td["next"]
+    return torch.stack(outs, dim=1)
+
+
+@pytest.fixture
+def make_hexapod():
+    """Builds HexapodEnvs (one thread unless asked) and closes them after the test."""
+    envs = []
+
+    def make(**kwargs) -> hexrl.HexapodEnv:
+        kwargs.setdefault("num_threads", 1)
+        env = hexrl.make_env("hexapod", **kwargs)
+        envs.append(env)
+        return env
+
+    yield make
+    for env in envs:
+        env.close(raise_if_closed=False)
