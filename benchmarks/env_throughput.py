@@ -18,6 +18,7 @@ warm-up run. Targets on a 2-core machine: b/a >= 0.85, c/a >= 0.95.
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import time
 
@@ -33,18 +34,18 @@ from hexrl.envs import EPISODE_STEPS, HEXAPOD_XML, action_to_target
 from hexrl.envs.mujoco_backend import available_cores
 
 
-def interleaved(fns: dict, repeats: int) -> dict:
-    """Median seconds per call of each function, timed in rounds (a, b, c, a, b, c, ...)
-    after one warm-up call each, so that a slow spell of the shared machine hits all alike."""
+def interleaved(fns: dict, repeats: int) -> dict[str, list[float]]:
+    """Seconds per call of each function, timed in rounds (a, b, c, a, b, c, ...) after one
+    warm-up call each, so that a slow spell of the shared machine hits all of a round alike."""
     times = {name: [] for name in fns}
-    for name, fn in fns.items():
+    for fn in fns.values():
         fn()
     for _ in range(repeats):
         for name, fn in fns.items():
             start = time.perf_counter()
             fn()
             times[name].append(time.perf_counter() - start)
-    return {name: statistics.median(t) for name, t in times.items()}
+    return times
 
 
 class RandomMLPs(torch.nn.Module):
@@ -53,8 +54,9 @@ class RandomMLPs(torch.nn.Module):
     def __init__(self, batch: int, sizes=(18, 4, 5, 18), scale: float = 1.0) -> None:
         super().__init__()
         g = torch.Generator().manual_seed(0)
-        self.weights = [torch.randn(batch, i, o, generator=g) * scale for i, o in
-                        zip(sizes[:-1], sizes[1:], strict=True)]
+        self.weights = [
+            torch.randn(batch, i, o, generator=g) * scale for i, o in itertools.pairwise(sizes)
+        ]
         self.biases = [torch.randn(batch, 1, o, generator=g) * scale for o in sizes[1:]]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:  # [B, 18] -> [B, 18]
@@ -89,10 +91,9 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.torch_threads)
     threads, batch = available_cores(), args.batch
-    frames = batch * EPISODE_STEPS
+    frames, gym_steps = batch * EPISODE_STEPS, 2 * EPISODE_STEPS
 
-    env = hexrl.make_env("hexapod", controller="closed_loop", num_envs=batch,
-                         reset_noise_scale=0.0)
+    env = hexrl.make_env("hexapod", controller="closed_loop", num_envs=batch, reset_noise_scale=0)
     policy = TensorDictModule(RandomMLPs(batch), in_keys=["observation"], out_keys=["action"])
 
     def closed_loop():
@@ -103,26 +104,32 @@ def main() -> None:
     open_env = hexrl.make_env("hexapod", controller="open_loop", num_envs=1)
     gym = GymEnv("hexrl/Hexapod-v0", controller="closed_loop")
     gym.set_seed(0)
-    gym_steps = 2 * EPISODE_STEPS
 
-    fns = {f"raw, chunk {c}": run for c, run in raw_rollout(action_to_target(action).numpy(),
-                                                             threads).items()}
+    raw = raw_rollout(action_to_target(action).numpy(), threads)
+    fns = {f"raw, chunk {c}": run for c, run in raw.items()}
     fns["(b) HexapodEnv.rollout, closed loop + MLPs"] = closed_loop
     fns["(c) HexapodEnv.run_open_loop (fast path)"] = lambda: open_env.run_open_loop(action)
+    fns["(d) GymEnv('hexrl/Hexapod-v0'), 1 env"] = lambda: gym.rollout(
+        gym_steps, break_when_any_done=False
+    )
     seconds = interleaved(fns, args.repeats)
-    raw = min(t for name, t in seconds.items() if name.startswith("raw"))
-    rates = {"(a) raw mujoco.rollout, whole episodes": frames / raw}
-    rates.update({name: frames / t for name, t in seconds.items() if name.startswith("(")})
-    gym_seconds = interleaved(
-        {"gym": lambda: gym.rollout(gym_steps, break_when_any_done=False)}, args.repeats)
-    rates["(d) GymEnv('hexrl/Hexapod-v0'), 1 env"] = gym_steps / gym_seconds["gym"]
-    print(f"B = {batch}, {threads} physics threads, {args.torch_threads} torch thread(s), "
-          f"median of {args.repeats}")
+    # Per round, the limit is the fastest chunk size, and each ratio pairs runs of one round.
+    limit = [min(r) for r in zip(*(seconds[f"raw, chunk {c}"] for c in raw), strict=True)]
+    rows = {"(a) raw mujoco.rollout, whole episodes": (frames, limit)}
+    for name, t in seconds.items():
+        if name.startswith("("):
+            rows[name] = (gym_steps if name.startswith("(d)") else frames, t)
+
+    print(
+        f"B = {batch}, {threads} physics threads, {args.torch_threads} torch thread(s), "
+        f"median of {args.repeats} rounds"
+    )
     print(f"| {'what':<44} | frames/s | ratio to (a) |")
     print(f"|{'-' * 46}|---------:|-------------:|")
-    limit = rates["(a) raw mujoco.rollout, whole episodes"]
-    for name, rate in rates.items():
-        print(f"| {name:<44} | {rate:>8,.0f} | {rate / limit:>12.3f} |")
+    for name, (n, t) in rows.items():
+        rate = n / statistics.median(t)
+        ratio = statistics.median(n / x / (frames / a) for x, a in zip(t, limit, strict=True))
+        print(f"| {name:<44} | {rate:>8,.0f} | {ratio:>12.3f} |")
     print("targets: b/a >= 0.85, c/a >= 0.95")
 
 

@@ -44,8 +44,10 @@ def demo(args: argparse.Namespace) -> int:
         print(f"{i:>4} {d:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
     best = int(distance.argmax())
     frames = args.num_envs * EPISODE_STEPS
-    print(f"best: env {best}, {float(distance[best]):.3f} m; "
-          f"{frames} frames in {seconds:.2f} s ({frames / seconds:,.0f} frames/s)")
+    print(
+        f"best: env {best}, {float(distance[best]):.3f} m; "
+        f"{frames} frames in {seconds:.2f} s ({frames / seconds:,.0f} frames/s)"
+    )
     env.close()
     return 0
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -34,7 +34,7 @@ class HexapodGymEnv(gymnasium.Env):
         ((1,), (18,))
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(
         self,
@@ -45,7 +45,8 @@ class HexapodGymEnv(gymnasium.Env):
         obs_dim = observation_dim(controller)
         physics = make_backend(backend, num_envs=1, num_threads=1)
         self.task = HexapodTask(physics, controller, reset_noise_scale=reset_noise_scale)
-        low, high = (0.0, 1.0) if controller == "open_loop" else (-np.inf, np.inf)
+        # Joint angles stay within their soft ±pi/2 limits, well inside ±pi.
+        low, high = (0.0, 1.0) if controller == "open_loop" else (-np.pi, np.pi)
         self.observation_space = gymnasium.spaces.Box(low, high, (obs_dim,), np.float32)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
 

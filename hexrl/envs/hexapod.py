@@ -8,7 +8,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from hexrl._checks import check_positive_int, check_tensor
-from hexrl.envs.physics import NUM_JOINTS, NUM_LEGS, make_backend
+from hexrl.envs.physics import NUM_JOINTS, NUM_LEGS, PhysicsBackend, make_backend
 from hexrl.envs.task import EPISODE_STEPS, HexapodTask, observation_dim
 
 
@@ -74,13 +74,11 @@ class HexapodEnv(EnvBase):
         physics = make_backend(backend, num_envs=num_envs, num_threads=num_threads, device=device)
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
         self.controller = controller
-        self.task = HexapodTask(
-            physics, controller, reset_noise_scale=reset_noise_scale, seed=seed
-        )
+        self.task = HexapodTask(physics, controller, reset_noise_scale=reset_noise_scale, seed=seed)
         self._make_specs(num_envs, obs_dim)
 
     @property
-    def backend(self):
+    def backend(self) -> PhysicsBackend:
         """The physics backend stepping the N envs."""
         return self.task.backend
 
@@ -123,9 +121,9 @@ class HexapodEnv(EnvBase):
         return out
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDict:
-        mask = None
-        if tensordict is not None and "_reset" in tensordict.keys():
-            mask = tensordict["_reset"].reshape(self.batch_size)
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        if mask is not None:
+            mask = mask.reshape(self.batch_size)
         self.task.reset(mask)
         no = torch.zeros(self.batch_size, dtype=torch.bool, device=self.device)
         return self._output(self.task.backend.contact.clone(), no, no, no)
@@ -154,18 +152,14 @@ class HexapodEnv(EnvBase):
             TensorDict `[B]`: `distance` `[B]` float32 metres, `descriptor` `[B, 6]` float32,
             `diverged` `[B]` bool, final `qpos` `[B, 25]` and `qvel` `[B, 24]` float64.
         """
-        if isinstance(action, torch.Tensor) and action.dim() == 3:
-            if not 1 <= action.shape[1] <= EPISODE_STEPS:
-                raise ValueError(
-                    f"action must have 1 to {EPISODE_STEPS} steps (dim 1), got {action.shape[1]}"
-                )
-            check_tensor("action", action, (action.shape[0], action.shape[1], NUM_JOINTS),
-                         self.device)
-        else:
-            shape = list(action.shape) if isinstance(action, torch.Tensor) else type(action)
-            raise ValueError(f"action must have shape [B, T, {NUM_JOINTS}], got {shape}")
-        if action.shape[0] < 1:
-            raise ValueError("action must hold at least one episode (B >= 1), got B = 0")
+        is_batch = isinstance(action, torch.Tensor) and action.dim() == 3
+        if not (is_batch and action.shape[0] >= 1 and 1 <= action.shape[1] <= EPISODE_STEPS):
+            got = list(action.shape) if isinstance(action, torch.Tensor) else type(action).__name__
+            raise ValueError(
+                f"action must have shape [B, T, {NUM_JOINTS}] with B >= 1 and "
+                f"1 <= T <= {EPISODE_STEPS}, got {got}"
+            )
+        check_tensor("action", action, (*action.shape[:2], NUM_JOINTS), self.device)
         return self.task.run_open_loop(action)
 
     def close(self, *, raise_if_closed: bool = True) -> None:

@@ -167,18 +167,9 @@ class HexapodTask:
         return self.contact_count.to(torch.float32) / steps[:, None]
 
     def run_open_loop(self, action: torch.Tensor) -> TensorDict:
-        """Runs B whole open-loop episodes in one backend call.
+        """Runs `[B, T, 18]` actions as B whole episodes from the noise-free initial pose.
 
-        Each episode starts from the noise-free initial pose, so the result is bitwise the one
-        of stepping an env with `reset_noise_scale=0` through the same actions.
-
-        Args:
-            action: `[B, T, 18]` actions, T <= 333 (the env has checked them).
-
-        Returns:
-            TensorDict of batch `[B]` with `distance` `[B]` float32, `descriptor` `[B, 6]`
-            float32, `diverged` `[B]` bool, and the final `qpos` `[B, 25]` and `qvel` `[B, 24]`
-            float64.
+        See `HexapodEnv.run_open_loop`, which checks the actions and documents the result.
         """
         batch, steps, _ = action.shape
         zeros = torch.zeros(batch, NUM_JOINTS, dtype=torch.float64, device=action.device)

@@ -31,8 +31,14 @@ def test_model_has_the_papers_masses_joints_and_limits(model):
     assert len(hinges) == 18
     np.testing.assert_allclose(model.jnt_range[hinges], [[-1.5708, 1.5708]] * 18)
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hinges]
-    assert names[:6] == ["body_leg_0", "leg_0_1_2", "leg_0_2_3", "body_leg_1", "leg_1_1_2",
-                         "leg_1_2_3"]
+    assert names[:6] == [
+        "body_leg_0",
+        "leg_0_1_2",
+        "leg_0_2_3",
+        "body_leg_1",
+        "leg_1_1_2",
+        "leg_1_2_3",
+    ]
     axes = model.jnt_axis[hinges].reshape(6, 3, 3)
     np.testing.assert_array_equal(axes[:, 0], [[0, 0, 1]] * 6)  # hip yaw
     np.testing.assert_array_equal(axes[:, 1], [[0, 1, 0]] * 6)  # hip pitch
@@ -48,8 +54,10 @@ def test_non_adjacent_legs_collide_with_each_other(model):
     data.qpos[2] = 1.0  # in the air: only self-contacts
     data.qpos[7] = -1.5  # swing leg 0 (front-right, at -45 deg) back into leg 1 (at -90 deg)
     mujoco.mj_forward(model, data)
-    pairs = {(body_of_geom(model, c.geom1), body_of_geom(model, c.geom2))
-             for c in data.contact[: data.ncon]}
+    pairs = {
+        (body_of_geom(model, c.geom1), body_of_geom(model, c.geom2))
+        for c in data.contact[: data.ncon]
+    }
     legs = {tuple(sorted((a[:5], b[:5]))) for a, b in pairs}
     assert ("leg_0", "leg_1") in legs
 

@@ -19,7 +19,9 @@ def all_rows(n: int) -> torch.Tensor:
 
 def test_registry_lists_mujoco_and_rejects_unknown_names_with_a_suggestion():
     assert "mujoco" in available_backends()
-    with pytest.raises(ValueError, match=r"backend must be one of .*'mujoc'.*did you mean 'mujoco'"):
+    with pytest.raises(
+        ValueError, match=r"backend must be one of .*'mujoc'.*did you mean 'mujoco'"
+    ):
         make_backend("mujoc", num_envs=1)
 
 
@@ -36,7 +38,9 @@ def test_step_is_mj_step_with_the_target_held_for_each_substep():
     backend = MujocoBackend(num_envs=2, num_threads=2)
     target = random_actions(2, 20, seed=1).to(F64)
     model, data = backend.model, mujoco.MjData(backend.model)
-    leg_bodies = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"leg_{k}_3") for k in range(6)]
+    leg_bodies = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"leg_{k}_3") for k in range(6)
+    ]
     for t in range(20):
         backend.step(target[:, t])
         data.ctrl[:] = target[1, t].numpy()
@@ -44,8 +48,9 @@ def test_step_is_mj_step_with_the_target_held_for_each_substep():
             mujoco.mj_step(model, data)
         np.testing.assert_array_equal(backend.qpos[1].numpy(), data.qpos)
         np.testing.assert_array_equal(backend.qvel[1].numpy(), data.qvel)
-        touching = {model.geom_bodyid[g] for c in data.contact[: data.ncon]
-                    for g in (c.geom1, c.geom2)}
+        touching = {
+            model.geom_bodyid[g] for c in data.contact[: data.ncon] for g in (c.geom1, c.geom2)
+        }
         assert backend.contact[1].tolist() == [b in touching for b in leg_bodies]
 
 
@@ -69,8 +74,10 @@ def test_run_episodes_equals_stepping_bitwise_with_joint_offsets():
 def test_results_do_not_depend_on_the_thread_count():
     target = random_actions(5, 30, seed=4).to(F64)
     zero = torch.zeros(5, 18, dtype=F64)
-    runs = [MujocoBackend(num_envs=5, num_threads=n).run_episodes(target, zero, zero).qpos
-            for n in (1, 2, 3)]
+    runs = [
+        MujocoBackend(num_envs=5, num_threads=n).run_episodes(target, zero, zero).qpos
+        for n in (1, 2, 3)
+    ]
     assert torch.equal(runs[0], runs[1]) and torch.equal(runs[0], runs[2])
 
 
@@ -97,8 +104,9 @@ def test_a_diverging_env_keeps_its_last_state_and_the_others_carry_on():
     assert torch.equal(backend.qpos[1], before[1])
     assert not backend.contact[1].any()
     assert not torch.equal(backend.qpos[0], before[0])  # the others moved on
-    traj = backend.run_episodes(torch.zeros(3, 4, 18, dtype=F64), torch.zeros(3, 18, dtype=F64),
-                                vel)
+    traj = backend.run_episodes(
+        torch.zeros(3, 4, 18, dtype=F64), torch.zeros(3, 18, dtype=F64), vel
+    )
     assert traj.diverged.tolist()[1] == [True, False, False, False]
     assert not traj.diverged[[0, 2]].any()
     assert (traj.qpos[1] == traj.qpos[1, 0]).all()
