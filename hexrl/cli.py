@@ -66,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexrl` command; returns the exit code."""
     args = _parser().parse_args(argv)
+    # The physics threads take every core; torch's own threads would spin against them.
+    torch.set_num_threads(1)
     if getattr(args, "num_envs", 1) < 1:
         print(f"hexrl: error: --num-envs must be >= 1, got {args.num_envs}", file=sys.stderr)
         return 2

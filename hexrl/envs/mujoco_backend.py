@@ -104,8 +104,9 @@ class MujocoBackend(PhysicsBackend):
         return state
 
     def _chunk(self, batch: int) -> int:
-        # Small chunks keep both threads busy to the end of each call; measured in
-        # benchmarks/env_throughput.py, a chunk of 2-4 envs beats rollout's default of N/20.
+        # Episodes differ in cost with their contacts, so small chunks keep every thread busy
+        # to the end of a whole-episode call (halves of the batch ran ~10% slower than chunks
+        # of 4 at B = 256); for single control steps the size made no measurable difference.
         return max(1, batch // (self.num_threads * 32))
 
     def _start_states(self, joint_pos: np.ndarray, joint_vel: np.ndarray) -> np.ndarray:
