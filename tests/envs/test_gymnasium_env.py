@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
@@ -65,3 +68,11 @@ def test_make_env_builds_the_hexapod_and_any_gymnasium_env():
 def test_make_env_refuses_unknown_names(name):
     with pytest.raises(ValueError, match="name must be 'hexapod' or 'gym:<gymnasium id>'"):
         hexrl.make_env(name)
+
+
+def test_a_fresh_process_finds_the_env_through_the_module_prefix():
+    code = (
+        "import gymnasium, sys; env = gymnasium.make('hexrl:hexrl/Hexapod-v0');"
+        "obs, _ = env.reset(seed=0); sys.exit(0 if obs.shape == (18,) else 1)"
+    )
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
