@@ -107,7 +107,11 @@ class PhysicsBackend(abc.ABC):
     @property
     @abc.abstractmethod
     def contact(self) -> torch.Tensor:
-        """`[N, 6]` bool, per leg, whether its lower segment touched anything in the last step."""
+        """`[N, 6]` bool, per leg, whether its lower segment touched anything in the last step.
+
+        Read at the last physics substep: MuJoCo detects contacts before it integrates, so
+        the flags describe the state at the start of that substep.
+        """
 
     @abc.abstractmethod
     def run_episodes(

@@ -162,7 +162,11 @@ class HexapodTask:
         return (self._x - self._x_start).to(torch.float32)
 
     def descriptor(self) -> torch.Tensor:
-        """`[N, 6]` float32 fraction of the episode's steps each leg touched something."""
+        """`[N, 6]` float32 fraction of the episode's steps each leg touched something.
+
+        Exact fractions k / steps, not rounded to 2 decimals as the lab's DutyCycle code does:
+        binning them is the archive's job.
+        """
         steps = self.steps.clamp(min=1).to(torch.float32)
         return self.contact_count.to(torch.float32) / steps[:, None]
 
