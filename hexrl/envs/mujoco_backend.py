@@ -29,6 +29,8 @@ from hexrl.envs.physics import (
 )
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+EPISODES_PER_CALL = 256
+"""Whole episodes per `rollout` call in `run_episodes`: keeps its state buffer near 100 MB."""
 
 
 def available_cores() -> int:
@@ -168,14 +170,38 @@ class MujocoBackend(PhysicsBackend):
         self, target: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor
     ) -> Trajectory:
         batch, steps, _ = target.shape
-        sub = self.num_substeps
         start = self._start_states(joint_pos.numpy(), joint_vel.numpy())
-        ctrl = np.repeat(target.numpy(), sub, axis=1)
-        out = np.empty((batch, steps * sub, start.shape[1]))
-        sensor = np.empty((batch, steps * sub, self.model.nsensordata))
-        self._rollout(start, ctrl, out, sensor)
-        states = np.concatenate([start[:, None], out[:, sub - 1 :: sub]], axis=1)  # [B, T+1, S]
-        ok = self._finite_and_on_time(states[:, 1:], states[:, :-1, 0])  # [B, T]
+        ctrl = target.numpy()
+        qpos = np.empty((batch, steps + 1, self.model.nq))
+        qvel = np.empty((batch, self.model.nv))
+        contact = np.empty((batch, steps, NUM_LEGS), dtype=bool)
+        diverged = np.empty((batch, steps), dtype=bool)
+        # rollout records every physics step's full state; chunks bound that buffer.
+        size = min(batch, EPISODES_PER_CALL)
+        out = np.empty((size, steps * self.num_substeps, start.shape[1]))
+        sensor = np.empty((size, steps * self.num_substeps, self.model.nsensordata))
+        for lo in range(0, batch, size):
+            rows = slice(lo, min(lo + size, batch))
+            n = rows.stop - rows.start
+            states, contact[rows], diverged[rows] = self._episodes(
+                start[rows], ctrl[rows], out[:n], sensor[:n]
+            )
+            qpos[rows] = states[..., self._qpos_cols]
+            qvel[rows] = states[:, -1, self._qvel_cols]
+        return Trajectory(
+            qpos=torch.from_numpy(qpos),
+            qvel=torch.from_numpy(qvel),
+            contact=torch.from_numpy(contact),
+            diverged=torch.from_numpy(diverged),
+        )
+
+    def _episodes(self, start, target, out, sensor):
+        """One rollout call; returns the states `[b, T + 1, nstate]` at control-step ends
+        (frozen after a divergence), the contact flags and the divergence flags."""
+        batch, steps, sub = len(start), target.shape[1], self.num_substeps
+        self._rollout(start, np.repeat(target, sub, axis=1), out, sensor)
+        states = np.concatenate([start[:, None], out[:, sub - 1 :: sub]], axis=1)
+        ok = self._finite_and_on_time(states[:, 1:], states[:, :-1, 0])  # [b, T]
         good = np.logical_and.accumulate(ok, axis=1)
         contact = (sensor[:, sub - 1 :: sub, :NUM_LEGS] > 0) & good[..., None]
         diverged = ~good & np.concatenate([np.ones((batch, 1), bool), good[:, :-1]], axis=1)
@@ -184,12 +210,7 @@ class MujocoBackend(PhysicsBackend):
             last_good = np.maximum.accumulate(np.where(good, np.arange(1, steps + 1), 0), axis=1)
             index = np.concatenate([np.zeros((batch, 1), int), last_good], axis=1)
             states = np.take_along_axis(states, index[..., None], axis=1)
-        return Trajectory(
-            qpos=torch.from_numpy(np.ascontiguousarray(states[..., self._qpos_cols])),
-            qvel=torch.from_numpy(np.ascontiguousarray(states[..., self._qvel_cols])),
-            contact=torch.from_numpy(contact),
-            diverged=torch.from_numpy(diverged),
-        )
+        return states, contact, diverged
 
     def close(self) -> None:
         if self._pool.rollout_ is not None:

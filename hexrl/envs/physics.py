@@ -44,7 +44,7 @@ class Trajectory:
 
     Attributes:
         qpos: `[B, T + 1, 25]` float64, index 0 the initial state.
-        qvel: `[B, T + 1, 24]` float64.
+        qvel: `[B, 24]` float64 at the end (of the last finite state).
         contact: `[B, T, 6]` bool, per leg, from the last physics substep of each control step.
         diverged: `[B, T]` bool, True at the control step where an episode's physics diverged
             (at most once per episode).

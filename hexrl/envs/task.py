@@ -186,6 +186,6 @@ class HexapodTask:
             descriptor=descriptor,
             diverged=diverged,
             qpos=traj.qpos[:, -1],
-            qvel=traj.qvel[:, -1],
+            qvel=traj.qvel,
             batch_size=[batch],
         )

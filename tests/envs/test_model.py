@@ -108,4 +108,5 @@ def test_1000_episodes_of_random_targets_stay_finite_and_grounded():
         assert torch.isfinite(traj.qpos).all() and torch.isfinite(traj.qvel).all()
         assert float(traj.qpos[..., :2].abs().max()) < 5.0  # metres from the start
         assert float(traj.qpos[..., 2].max()) < 1.0  # no flight
-        assert float(traj.qvel[..., :3].abs().max()) < 20.0  # m/s
+        speed = traj.qpos[:, 1:, :3].sub(traj.qpos[:, :-1, :3]).norm(dim=-1) / 0.015
+        assert float(speed.max()) < 5.0  # m/s, averaged over a control step

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from hexrl.envs import MujocoBackend, available_backends, make_backend
+from hexrl.envs import MujocoBackend, available_backends, make_backend, mujoco_backend
 from tests.conftest import random_actions
 
 F64 = torch.float64
@@ -67,7 +67,7 @@ def test_run_episodes_equals_stepping_bitwise_with_joint_offsets():
         contact.append(backend.contact.clone())
     traj = backend.run_episodes(target, pos, vel)
     assert torch.equal(traj.qpos, torch.stack(qpos, 1))
-    assert torch.equal(traj.qvel[:, -1], backend.qvel)
+    assert torch.equal(traj.qvel, backend.qvel)
     assert torch.equal(traj.contact, torch.stack(contact, 1))
 
 
@@ -110,3 +110,14 @@ def test_a_diverging_env_keeps_its_last_state_and_the_others_carry_on():
     assert traj.diverged.tolist()[1] == [True, False, False, False]
     assert not traj.diverged[[0, 2]].any()
     assert (traj.qpos[1] == traj.qpos[1, 0]).all()
+
+
+def test_run_episodes_in_chunks_equals_one_call(monkeypatch):
+    target = random_actions(5, 25, seed=6).to(F64)
+    zero = torch.zeros(5, 18, dtype=F64)
+    backend = MujocoBackend(num_envs=1, num_threads=2)
+    whole = backend.run_episodes(target, zero, zero)
+    monkeypatch.setattr(mujoco_backend, "EPISODES_PER_CALL", 2)  # chunks of 2, 2, 1
+    chunked = backend.run_episodes(target, zero, zero)
+    for name in ("qpos", "qvel", "contact", "diverged"):
+        assert torch.equal(getattr(whole, name), getattr(chunked, name)), name
