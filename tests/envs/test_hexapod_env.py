@@ -29,11 +29,11 @@ def test_episode_return_is_the_distance_walked_and_ends_truncated(make_hexapod):
 
 def test_distance_is_the_torsos_x_displacement_from_qpos(make_hexapod):
     env = make_hexapod(controller="open_loop", num_envs=3)
-    env.reset()
-    x0 = env.backend.qpos[:, 0].clone()
+    action = random_actions(3, 50, seed=5)
     td = env.reset()
+    x0 = env.backend.qpos[:, 0].clone()
     for t in range(50):
-        td["action"] = random_actions(3, 50, seed=5)[:, t]
+        td["action"] = action[:, t]
         td = env.step(td)["next"]
     expected = (env.backend.qpos[:, 0] - x0).to(torch.float32)
     assert torch.equal(td["distance"][:, 0], expected)
