@@ -74,6 +74,8 @@ class HexapodEnv(EnvBase):
         physics = make_backend(backend, num_envs=num_envs, num_threads=num_threads, device=device)
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
         self.controller = controller
+        self.backend_name = backend
+        """The backend's registered name."""
         self.task = HexapodTask(physics, controller, reset_noise_scale=reset_noise_scale, seed=seed)
         self._make_specs(num_envs, obs_dim)
 
@@ -161,6 +163,19 @@ class HexapodEnv(EnvBase):
             )
         check_tensor("action", action, (*action.shape[:2], NUM_JOINTS), self.device)
         return self.task.run_open_loop(action)
+
+    def get_state(self) -> dict:
+        """Everything the N envs need to continue bitwise: physics, episode counters and each
+        env's reset-noise stream, as tensors, ints and dicts that
+        `torch.load(weights_only=True)` accepts.
+
+        Not `state_dict`: `nn.Module.state_dict` keeps its meaning (the module's buffers).
+        """
+        return self.task.state_dict()
+
+    def set_state(self, state: dict) -> None:
+        """Restores what `get_state` returned, for an env with the same N and backend."""
+        self.task.load_state_dict(state)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         if not self.is_closed:

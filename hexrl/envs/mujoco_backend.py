@@ -212,6 +212,23 @@ class MujocoBackend(PhysicsBackend):
             states = np.take_along_axis(states, index[..., None], axis=1)
         return states, contact, diverged
 
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        return {
+            "state": torch.from_numpy(self._state.copy()),
+            "contact": torch.from_numpy(self._contact.copy()),
+        }
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        for key, mine in (("state", self._state), ("contact", self._contact)):
+            value = state[key]
+            if tuple(value.shape) != mine.shape:
+                raise ValueError(
+                    f"state[{key!r}] must have shape {list(mine.shape)}, got {list(value.shape)}"
+                )
+        # In place: the qpos/qvel/contact tensors are views of these arrays.
+        self._state[:] = state["state"].numpy()
+        self._contact[:] = state["contact"].numpy()
+
     def close(self) -> None:
         if self._pool.rollout_ is not None:
             self._pool.close()

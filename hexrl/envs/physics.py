@@ -128,6 +128,18 @@ class PhysicsBackend(abc.ABC):
             joint_vel: `[B, 18]` float64 initial joint velocities.
         """
 
+    @abc.abstractmethod
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """The N envs' physics state as CPU tensors, enough to continue bitwise from here."""
+
+    @abc.abstractmethod
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        """Restores what `state_dict` returned, for a backend with the same N and model.
+
+        Raises:
+            ValueError: a shape differs from this backend's.
+        """
+
     def close(self) -> None:  # noqa: B027 (optional hook: most backends have nothing to free)
         """Frees threads or device memory; the backend can't be used afterwards."""
 

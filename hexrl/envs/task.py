@@ -118,6 +118,36 @@ class HexapodTask:
         children = np.random.SeedSequence(seed).spawn(self.backend.num_envs)
         self._rngs = [np.random.default_rng(child) for child in children]
 
+    def state_dict(self) -> dict:
+        """Episode bookkeeping, reset-noise streams and physics: resuming from it is bitwise."""
+        return {
+            "physics": self.backend.state_dict(),
+            "steps": self.steps.cpu().clone(),
+            "contact_count": self.contact_count.cpu().clone(),
+            "x_start": self._x_start.cpu().clone(),
+            "x": self._x.cpu().clone(),
+            "rngs": [rng.bit_generator.state for rng in self._rngs],
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restores what `state_dict` returned, for a task with the same N.
+
+        Raises:
+            ValueError: the state is for a different number of envs.
+        """
+        if len(state["rngs"]) != self.backend.num_envs:
+            raise ValueError(
+                f"the state is for {len(state['rngs'])} envs, this task has {self.backend.num_envs}"
+            )
+        self.backend.load_state_dict(state["physics"])
+        device = self.backend.device
+        self.steps = state["steps"].to(device).clone()
+        self.contact_count = state["contact_count"].to(device).clone()
+        self._x_start = state["x_start"].to(device).clone()
+        self._x = state["x"].to(device).clone()
+        for rng, rng_state in zip(self._rngs, state["rngs"], strict=True):
+            rng.bit_generator.state = rng_state
+
     def _reset_noise(self, rows: torch.Tensor) -> torch.Tensor:
         noise = torch.zeros(self.backend.num_envs, 2 * NUM_JOINTS, dtype=torch.float64)
         if self.reset_noise_scale > 0:

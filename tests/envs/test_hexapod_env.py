@@ -110,6 +110,25 @@ def test_env_i_does_not_depend_on_the_batch_size_or_thread_count(make_hexapod):
     assert (big[:2] == small).all()
 
 
+def test_get_state_mid_episode_lets_another_env_continue_bitwise(make_hexapod):
+    """Physics, episode counters and reset-noise streams all travel in the state."""
+    action = random_actions(3, 30, seed=9)
+    env = make_hexapod(controller="closed_loop", num_envs=3, seed=5)
+    td = env.reset()
+    for t in range(20):
+        td = env.step(td.set("action", action[:, t]))["next"]
+    state = env.get_state()
+    copy = make_hexapod(controller="closed_loop", num_envs=3, seed=99)
+    copy.set_state(state)
+    for t in range(20, 30):
+        td = env.step(td.set("action", action[:, t]))["next"]
+        mine = copy.step(td.clone().set("action", action[:, t]))["next"]
+        assert (mine == td).all()
+    assert torch.equal(env.reset()["observation"], copy.reset()["observation"])  # noise streams
+    with pytest.raises(ValueError, match="the state is for 3 envs, this task has 2"):
+        make_hexapod(num_envs=2).set_state(state)
+
+
 def test_stepping_continues_bitwise_across_automatic_resets(make_hexapod):
     """A second episode after an auto-reset is the same as a fresh env's first (open loop)."""
     env = make_hexapod(controller="open_loop", num_envs=2)
