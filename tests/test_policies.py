@@ -1,0 +1,74 @@
+"""Flat-parameter MLPs: layout, shapes and bitwise agreement of every evaluation path."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+import torch
+from torch import nn
+
+from hexrl.envs import EPISODE_STEPS, clock
+from hexrl.policies import MLP, MLPPolicy
+
+
+@pytest.mark.parametrize(
+    ("observation_dim", "hidden", "expected"),
+    [(1, [2, 2], 64), (1, [3, 4], 112), (1, [6, 4], 130), (18, [4, 5], 209)],
+)
+def test_num_params_matches_the_papers_networks(observation_dim, hidden, expected):
+    assert MLP(observation_dim, 18, hidden).num_params == expected  # hexapod-facts §4 table
+
+
+def test_params_are_laid_out_like_parameters_to_vector_of_a_sequential():
+    mlp = MLP(3, 2, [4])
+    reference = nn.Sequential(nn.Linear(3, 4), nn.Tanh(), nn.Linear(4, 2), nn.Tanh())
+    params = nn.utils.parameters_to_vector(reference.parameters()).detach()
+    observation = torch.randn(5, 3, generator=torch.Generator().manual_seed(0))
+    actions = mlp(params[None], observation[None])[0]
+    torch.testing.assert_close(actions, reference(observation))
+
+
+def test_a_population_row_the_module_and_single_steps_agree_bitwise():
+    mlp = MLP(1, 18, [4, 4])
+    params = torch.rand(7, mlp.num_params, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    t = clock(torch.arange(EPISODE_STEPS))  # [T, 1]
+    population = mlp(params, t.expand(7, -1, -1))  # [7, T, 18]
+    policy = mlp.module(params[3])
+    assert torch.equal(policy(t), population[3])
+    one_at_a_time = torch.cat([policy(t[i : i + 1]) for i in range(EPISODE_STEPS)])
+    assert torch.equal(one_at_a_time, population[3])
+    assert torch.equal(mlp(params[3:4], t[None])[0], population[3])
+
+
+def test_module_scripts_and_converts_to_a_plain_sequential():
+    mlp = MLP(18, 18, [4, 5])
+    params = torch.rand(mlp.num_params, generator=torch.Generator().manual_seed(2)) - 0.5
+    policy = mlp.module(params)
+    observation = torch.randn(9, 18, generator=torch.Generator().manual_seed(3))
+    with warnings.catch_warnings():  # TorchScript is deprecated from torch 2.13 on
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(policy)
+    assert torch.equal(scripted(observation), policy(observation))
+    sequential = policy.to_sequential()
+    assert [type(m) for m in sequential] == [nn.Linear, nn.Tanh] * 3
+    torch.testing.assert_close(sequential(observation), policy(observation))
+    assert isinstance(policy, MLPPolicy) and not any(p.requires_grad for p in policy.parameters())
+
+
+def test_actions_lie_in_the_open_unit_interval():
+    mlp = MLP(18, 18, [4, 5])
+    params = torch.randn(3, mlp.num_params) * 10
+    actions = mlp(params, torch.randn(3, 11, 18))
+    assert actions.shape == (3, 11, 18) and actions.abs().max() <= 1
+
+
+def test_bad_architectures_and_params_name_the_argument():
+    with pytest.raises(ValueError, match=r"hidden\[1\] must be >= 1, got 0"):
+        MLP(1, 18, [4, 0])
+    with pytest.raises(TypeError, match="hidden must be a sequence of ints"):
+        MLP(1, 18, 4)
+    with pytest.raises(TypeError, match="observation_dim must be an int"):
+        MLP(1.5, 18, [4])
+    with pytest.raises(ValueError, match=r"params must have shape \[64\].*got \[65\]"):
+        MLP(1, 18, [2, 2]).module(torch.zeros(65))
