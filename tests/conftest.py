@@ -40,3 +40,18 @@ def make_hexapod():
     yield make
     for env in envs:
         env.close(raise_if_closed=False)
+
+
+@pytest.fixture
+def make_search(make_hexapod):
+    """Builds small RandomSearch instances (4 envs and 4 policies of 64 params by default)."""
+
+    def make(controller: str = "open_loop", num_envs: int = 4, **kwargs):
+        from hexrl.algorithms import RandomSearch
+
+        kwargs.setdefault("hidden", [2, 2] if controller == "open_loop" else [2])
+        kwargs.setdefault("population_size", num_envs)
+        env = make_hexapod(controller=controller, num_envs=num_envs)
+        return RandomSearch(env, **kwargs)
+
+    return make

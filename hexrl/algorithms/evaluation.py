@@ -1,0 +1,111 @@
+"""Whole-episode evaluation of a population of flat-parameter policies."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import torch
+from tensordict.nn import TensorDictModule
+
+from hexrl.envs import EPISODE_STEPS, HexapodEnv
+from hexrl.envs.task import clock
+from hexrl.policies import MLP
+
+
+class Evaluation(NamedTuple):
+    """One episode per policy.
+
+    Attributes:
+        fitness: `[P]` float32 metres walked along x (up to the divergence, if any).
+        descriptor: `[P, 6]` float32 per-leg contact fractions of the episode.
+        diverged: `[P]` bool, the physics diverged and ended the episode early.
+    """
+
+    fitness: torch.Tensor
+    descriptor: torch.Tensor
+    diverged: torch.Tensor
+
+
+def evaluate(env: HexapodEnv, mlp: MLP, params: torch.Tensor) -> Evaluation:
+    """Runs one episode of each of P policies and returns their fitness and descriptors.
+
+    Open-loop policies without reset noise see the same clock every episode, so their actions
+    are computed up front and the whole episode runs in one physics call (`run_open_loop`).
+    Otherwise the env's N envs step P policies at a time through `env.rollout`; a last,
+    partial batch is padded with copies of its final policy, whose results are dropped.
+
+    Args:
+        env: the env whose controller and reset noise the episodes use.
+        mlp: the policies' architecture.
+        params: `[P, n]` float32 parameters.
+
+    Returns:
+        The P episodes' results. Callers charge 333 frames per episode, as the paper counts,
+        diverged or not.
+    """
+    if _is_fixed_open_loop(env):
+        t = clock(torch.arange(EPISODE_STEPS))  # [T, 1]
+        return _run_open_loop(env, mlp(params, t.expand(len(params), *t.shape)))  # [P, T, 18]
+    n = env.batch_size[0]
+    results = [
+        _rollout_population(env, mlp, params[lo : lo + n]) for lo in range(0, len(params), n)
+    ]
+    return Evaluation(*(torch.cat(parts) for parts in zip(*results, strict=True)))
+
+
+def evaluate_policy(env: HexapodEnv, policy: Callable[[torch.Tensor], torch.Tensor]) -> Evaluation:
+    """Runs one episode in each of the env's N envs with one policy, through `env.rollout`.
+
+    Open loop without reset noise, the N episodes are the same one: it runs once, through the
+    fast path (bitwise equal to stepping), and is repeated N times.
+
+    Args:
+        env: the env; its seed and reset noise decide the N starting states.
+        policy: maps observations `[N, O]` to actions `[N, 18]`, e.g. `Algorithm.policy()`.
+
+    Returns:
+        The N episodes' results.
+    """
+    n = env.batch_size[0]
+    if _is_fixed_open_loop(env):
+        with torch.no_grad():
+            action = policy(clock(torch.arange(EPISODE_STEPS)))  # [T, 18]
+        one = _run_open_loop(env, action[None])
+        return Evaluation(*(x.expand(n, *x.shape[1:]) for x in one))
+    return _rollout(env, policy, n)
+
+
+def _is_fixed_open_loop(env: HexapodEnv) -> bool:
+    return env.controller == "open_loop" and env.task.reset_noise_scale == 0
+
+
+def _run_open_loop(env: HexapodEnv, action: torch.Tensor) -> Evaluation:
+    out = env.run_open_loop(action)
+    return Evaluation(out["distance"], out["descriptor"], out["diverged"])
+
+
+def _rollout(env: HexapodEnv, act: Callable[[torch.Tensor], torch.Tensor], p: int) -> Evaluation:
+    """Steps the env's N envs through one episode and keeps the first p results."""
+    module = TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
+    with torch.no_grad():
+        td = env.rollout(EPISODE_STEPS, module, break_when_any_done=False)["next"]
+    # An env that diverged restarts and keeps going; its episode is the one up to the first done.
+    last = td["done"][..., 0].to(torch.int64).argmax(1)[:p]  # [p]
+    rows = torch.arange(p)
+    return Evaluation(
+        td["distance"][rows, last, 0],
+        td["descriptor"][rows, last],
+        td["diverged"][rows, last, 0],
+    )
+
+
+def _rollout_population(env: HexapodEnv, mlp: MLP, params: torch.Tensor) -> Evaluation:
+    n, p = env.batch_size[0], len(params)
+    if p < n:
+        params = torch.cat([params, params[-1:].expand(n - p, -1)])
+
+    def act(observation: torch.Tensor) -> torch.Tensor:  # [N, O] -> [N, 18]
+        return mlp(params, observation[:, None, :])[:, 0]
+
+    return _rollout(env, act, p)
