@@ -7,9 +7,12 @@ import inspect
 import pytest
 
 import hexrl
+import hexrl.algorithms
 import hexrl.envs
+import hexrl.hooks
+import hexrl.policies
 
-MODULES = [hexrl, hexrl.envs]
+MODULES = [hexrl, hexrl.algorithms, hexrl.envs, hexrl.hooks, hexrl.policies]
 
 
 @pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__)

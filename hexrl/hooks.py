@@ -1,0 +1,351 @@
+"""Hooks: small objects the trainer calls at named points of its loop.
+
+The points keep TorchRL's `Trainer` names where they mean the same thing:
+
+- `setup(trainer)`: once before the first iteration of `train()` (also after a resume).
+- `pre_steps_log(trainer) -> dict | None`: before `algorithm.step()`; returned metrics are
+  logged with the iteration's.
+- `post_steps(trainer) -> dict | None`: after the step; `trainer.metrics` holds the step's
+  metrics; returned metrics (e.g. an evaluation's) join them.
+- `post_steps_log(trainer, metrics)`: the iteration's complete metrics, to log or act on.
+- `checkpoint(trainer)`: a checkpoint is about to be written; flush files to disk.
+- `shutdown(trainer)`: once after training, also after an error.
+
+A hook with state of its own returns it from `state_dict()` and gets it back in
+`load_state_dict()`. Writing one takes a few lines:
+
+    >>> class PrintBest(Hook):
+    ...     def post_steps_log(self, trainer, metrics):
+    ...         print(f"{trainer.frames} frames: {metrics['train/best_distance']:.2f} m")
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from tqdm.auto import tqdm
+
+from hexrl._checks import check_choice, check_positive_int
+from hexrl.checkpoint import write_atomic
+
+if TYPE_CHECKING:
+    from hexrl.trainer import Trainer
+
+
+class Hook:
+    """Does nothing at every hook point; subclasses override the points they need."""
+
+    def setup(self, trainer: Trainer) -> None:
+        pass
+
+    def pre_steps_log(self, trainer: Trainer) -> dict[str, float] | None:
+        return None
+
+    def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
+        return None
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        pass
+
+    def checkpoint(self, trainer: Trainer) -> None:
+        pass
+
+    def shutdown(self, trainer: Trainer) -> None:
+        pass
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        pass
+
+
+def _run_path(trainer: Trainer, name: str, given: str | Path | None) -> Path:
+    if given is not None:
+        return Path(given)
+    if trainer.run_dir is None:
+        raise RuntimeError(f"this hook writes {name!r}: give it a path or the trainer a run_dir")
+    return trainer.run_dir / name
+
+
+class _Every:
+    """Due at every multiple of `every` frames, counted from frame 0 (so also after resume)."""
+
+    def __init__(self, name: str, every: int) -> None:
+        check_positive_int(name, every)
+        self.every = every
+
+    def due(self, frames_before: int, frames: int) -> bool:
+        return frames // self.every > frames_before // self.every
+
+
+class TensorBoard(Hook):
+    """Logs every metric as a scalar against frames, the hyper-parameters once, and the
+    algorithm's `images()` every `image_every` frames, via TorchRL's `TensorboardLogger`.
+
+    A resumed run purges what the interrupted one logged after its checkpoint, so its curves
+    continue at the checkpoint's frame without duplicated points.
+
+    Args:
+        log_dir: default `RUN_DIR/tensorboard`.
+        image_every: frames between image logs; None: only at the end.
+    """
+
+    def __init__(self, log_dir: str | Path | None = None, *, image_every: int | None = None):
+        self.log_dir = log_dir
+        self.images = _Every("image_every", image_every) if image_every is not None else None
+        self.logger = None
+
+    def setup(self, trainer: Trainer) -> None:
+        from hexrl._tensorboard import ResumableTensorboardLogger
+
+        path = _run_path(trainer, "tensorboard", self.log_dir)
+        # A fresh run purges nothing; a resumed one everything after its checkpoint's frame.
+        purge = trainer.frames + 1 if trainer.frames > 0 else None
+        self.logger = ResumableTensorboardLogger(path, purge_step=purge)
+        if trainer.frames == 0 and trainer.config is not None:
+            self.logger.log_hparams(_flatten(trainer.config))
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        for name, value in metrics.items():
+            self.logger.log_scalar(name, value, step=trainer.frames)
+        if self.images is not None and self.images.due(trainer.frames_before, trainer.frames):
+            self._log_images(trainer)
+
+    def _log_images(self, trainer: Trainer) -> None:
+        for name, image in trainer.algorithm.images().items():
+            self.logger.experiment.add_image(name, image, global_step=trainer.frames)
+
+    def checkpoint(self, trainer: Trainer) -> None:
+        self.logger.experiment.flush()
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self.logger is not None:
+            self._log_images(trainer)
+            self.logger.experiment.close()
+
+
+def _flatten(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """`{"a": {"b": 1}}` to `{"a/b": 1}`; lists and None become strings (TensorBoard's
+    hyper-parameters are numbers, strings or booleans)."""
+    flat: dict[str, Any] = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}/"))
+        else:
+            ok = isinstance(value, int | float | str | bool)
+            flat[f"{prefix}{key}"] = value if ok else str(value)
+    return flat
+
+
+class MetricsFile(Hook):
+    """Appends one JSON line per iteration (`frames`, `iteration` and every metric) to
+    `RUN_DIR/metrics.jsonl`; `pandas.read_json(path, lines=True)` loads it.
+
+    Written by hand, not with TorchRL's `CSVLogger`, which keeps one file per scalar and can't
+    be cut back to a checkpoint: a resumed run drops the lines logged after its checkpoint.
+
+    Args:
+        path: default `RUN_DIR/metrics.jsonl`.
+    """
+
+    def __init__(self, path: str | Path | None = None) -> None:
+        self.path = path
+        self._file = None
+
+    def setup(self, trainer: Trainer) -> None:
+        path = _run_path(trainer, "metrics.jsonl", self.path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists():
+            self._truncate(path, trainer.frames)
+        self._file = path.open("a")
+
+    @staticmethod
+    def _truncate(path: Path, frames: int) -> None:
+        kept = []
+        for line in path.read_text().splitlines(keepends=True):
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:  # the half-written last line of a killed run
+                continue
+            if line.endswith("\n") and record["frames"] <= frames:
+                kept.append(line)
+        write_atomic(path, lambda f: f.write("".join(kept).encode()))
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        record = {"frames": trainer.frames, "iteration": trainer.iteration, **metrics}
+        self._file.write(json.dumps(record) + "\n")
+        self._file.flush()
+
+    def checkpoint(self, trainer: Trainer) -> None:
+        os.fsync(self._file.fileno())
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self._file is not None:
+            self._file.close()
+
+
+class Progress(Hook):
+    """A tqdm bar: frames done of the total, frames/s, ETA and the latest value of `metric`.
+
+    Silent when stderr is not a terminal (tqdm's `disable=None`), so logs stay clean.
+
+    Args:
+        metric: the metric shown after the bar.
+        disable: True hides the bar, False forces it; None decides by the terminal.
+    """
+
+    def __init__(self, metric: str = "train/best_distance", *, disable: bool | None = None):
+        self.metric = metric
+        self.disable = disable
+        self._bar = None
+
+    def setup(self, trainer: Trainer) -> None:
+        self._bar = tqdm(
+            total=trainer.total_frames,
+            initial=trainer.frames,
+            unit="frame",
+            unit_scale=True,
+            dynamic_ncols=True,
+            disable=self.disable,
+        )
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        if trainer.frames > self._bar.total:  # the last step overshoots the budget
+            self._bar.total = trainer.frames
+        self._bar.update(trainer.frames - self._bar.n)
+        if self.metric in metrics:
+            self._bar.set_postfix_str(f"{self.metric} {metrics[self.metric]:.3f}", refresh=False)
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+class Checkpoint(Hook):
+    """Checkpoints every `every` frames (None: never in between) and when training ends,
+    keeping the newest `keep`.
+
+    The trainer writes it after the iteration's hooks ran (`Trainer.save_checkpoint`): the
+    algorithm's state, the trainer's counters, every generator's state and the config, to
+    `RUN_DIR/checkpoints/frames_<frames>.pt`, atomically.
+    """
+
+    def __init__(self, every: int | None, *, keep: int = 3) -> None:
+        self.schedule = _Every("every", every) if every is not None else None
+        check_positive_int("keep", keep)
+        self.keep = keep
+
+    def setup(self, trainer: Trainer) -> None:
+        trainer.request_checkpoint(keep=self.keep, at_end=True)
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        if self.schedule is not None and self.schedule.due(trainer.frames_before, trainer.frames):
+            trainer.request_checkpoint(keep=self.keep)
+
+
+class Evaluation(Hook):
+    """Every `every` frames, runs the algorithm's current policy for `episodes` episodes and
+    returns `eval/distance` (their mean, metres) and `eval/distance_min`.
+
+    The evaluation env copies the training env's controller, backend and reset noise, and is
+    reseeded with `seed` before each evaluation: every evaluation starts from the same states,
+    so the numbers are comparable across time and bitwise reproducible. Its frames are not
+    charged to the budget.
+
+    Args:
+        every: frames between evaluations.
+        episodes: episodes per evaluation (one env each).
+        seed: the evaluation env's seed.
+    """
+
+    def __init__(self, every: int, *, episodes: int = 1, seed: int = 0) -> None:
+        self.schedule = _Every("every", every)
+        check_positive_int("episodes", episodes)
+        self.episodes = episodes
+        self.seed = seed
+        self.env = None
+
+    def setup(self, trainer: Trainer) -> None:
+        from hexrl.envs import HexapodEnv
+
+        train_env = trainer.algorithm.env
+        self.env = HexapodEnv(
+            controller=train_env.controller,
+            num_envs=self.episodes,
+            backend=train_env.backend_name,
+            reset_noise_scale=train_env.task.reset_noise_scale,
+        )
+
+    def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
+        if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
+            return None
+        from hexrl.algorithms.evaluation import evaluate_policy
+
+        self.env.set_seed(self.seed)
+        distance = evaluate_policy(self.env, trainer.algorithm.policy()).fitness
+        return {"eval/distance": float(distance.mean()), "eval/distance_min": float(distance.min())}
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self.env is not None:
+            self.env.close(raise_if_closed=False)
+
+
+class EarlyStop(Hook):
+    """Stops training once any condition holds: frames, wall-clock seconds (summed over
+    resumed sessions), or `metric` reaching `threshold`.
+
+    Args:
+        max_frames: stop after this many frames.
+        max_seconds: stop after this many seconds of training.
+        metric: a metric tag, e.g. "eval/distance"; needs `threshold`.
+        threshold: stop when `metric` is >= it (`mode="max"`) or <= it (`mode="min"`).
+        mode: "max" or "min".
+    """
+
+    def __init__(
+        self,
+        *,
+        max_frames: int | None = None,
+        max_seconds: float | None = None,
+        metric: str | None = None,
+        threshold: float | None = None,
+        mode: str = "max",
+    ) -> None:
+        if max_frames is not None:
+            check_positive_int("max_frames", max_frames)
+        if max_seconds is not None and not max_seconds > 0:
+            raise ValueError(f"max_seconds must be > 0, got {max_seconds!r}")
+        if (metric is None) != (threshold is None):
+            raise ValueError(
+                f"metric and threshold go together, got metric={metric!r}, threshold={threshold!r}"
+            )
+        check_choice("mode", mode, ["max", "min"])
+        self.max_frames, self.max_seconds = max_frames, max_seconds
+        self.metric, self.threshold, self.mode = metric, threshold, mode
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        if self.max_frames is not None and trainer.frames >= self.max_frames:
+            trainer.stop(f"max_frames: {trainer.frames} >= {self.max_frames}")
+        elif self.max_seconds is not None and trainer.elapsed >= self.max_seconds:
+            trainer.stop(f"max_seconds: {trainer.elapsed:.1f} >= {self.max_seconds}")
+        elif self.metric is not None and self.metric in metrics:
+            value = metrics[self.metric]
+            reached = value >= self.threshold if self.mode == "max" else value <= self.threshold
+            if reached and math.isfinite(value):
+                trainer.stop(f"{self.metric}: {value} reached {self.threshold}")
+
+
+__all__ = [
+    "Checkpoint",
+    "EarlyStop",
+    "Evaluation",
+    "Hook",
+    "MetricsFile",
+    "Progress",
+    "TensorBoard",
+]
