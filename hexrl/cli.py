@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
+from pathlib import Path
 
 import torch
 
@@ -52,6 +54,123 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def train(args: argparse.Namespace) -> int:
+    """Starts a run from a config, or continues one with --resume."""
+    from hexrl.builders import build_trainer
+    from hexrl.config import load_config
+    from hexrl.trainer import Trainer
+
+    if (args.config is None) == (args.resume is None):
+        return _fail("train needs either CONFIG or --resume RUN_DIR (not both)")
+    if args.resume is not None:
+        if args.overrides:
+            return _fail(f"--resume takes no key=value overrides, got {args.overrides}")
+        trainer = Trainer.resume(args.resume)
+        print(f"resuming {args.resume} at {trainer.frames:,} frames", file=sys.stderr)
+    else:
+        trainer = build_trainer(load_config(args.config, args.overrides))
+    iterations = trainer.iteration
+    metrics = trainer.train()
+    if trainer.iteration == iterations:
+        print(f"{trainer.run_dir} has already spent its {trainer.total_frames:,} frames")
+        return 0
+    best = metrics.get("eval/distance", metrics.get("train/best_distance", float("nan")))
+    fps = trainer.frames / trainer.elapsed if trainer.elapsed else float("nan")
+    print(
+        f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s); "
+        f"best distance {best:.3f} m; run in {trainer.run_dir}"
+    )
+    if trainer.stop_reason:
+        print(f"stopped early: {trainer.stop_reason}")
+    return 0
+
+
+def _load_run(run_dir: str):
+    """The algorithm of a run's newest checkpoint, its state loaded, and the checkpoint path."""
+    from hexrl import checkpoint
+    from hexrl.builders import build_algorithm
+    from hexrl.config import config_from_dict
+
+    path, payload = checkpoint.load_latest(run_dir)
+    if payload["config"] is None:
+        raise ValueError(f"{path} has no config (the run was composed in Python)")
+    config = config_from_dict(payload["config"], source=str(path))
+    algorithm = build_algorithm(config)
+    algorithm.load_state_dict(payload["algorithm"])
+    return algorithm, config, path
+
+
+def evaluate(args: argparse.Namespace) -> int:
+    """Replays a run's best policy and prints each episode's distance and descriptor."""
+    from hexrl.algorithms import evaluate_policy
+    from hexrl.builders import build_env
+
+    algorithm, config, path = _load_run(args.run_dir)
+    env = build_env(config.env, seed=args.seed, num_envs=args.episodes, num_threads=1)
+    result = evaluate_policy(env, algorithm.policy())
+    print(f"{path}: {args.episodes} episodes ({config.env.controller}, seed {args.seed})")
+    print(f"{'episode':>7} {'distance (m)':>13}   descriptor: contact fraction of legs 0-5")
+    for i, (d, c) in enumerate(
+        zip(result.fitness.tolist(), result.descriptor.tolist(), strict=True)
+    ):
+        print(f"{i:>7} {d:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
+    print(f"mean distance {float(result.fitness.mean()):.3f} m")
+    env.close()
+    return 0
+
+
+def export(args: argparse.Namespace) -> int:
+    """Writes a run's best policy as a file that loads without hexrl."""
+    from hexrl.checkpoint import write_atomic
+
+    algorithm, config, _ = _load_run(args.run_dir)
+    policy = algorithm.policy()
+    suffix = ".pt" if args.format == "torchscript" else ".state_dict.pt"
+    output = Path(args.output or Path(args.run_dir) / f"policy{suffix}")
+    if args.format == "torchscript":
+        with warnings.catch_warnings():
+            # TorchScript is deprecated in torch 2.13, but it is still the one format that
+            # loads with nothing but torch (`torch.jit.load`) and runs the same arithmetic.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            scripted = torch.jit.script(policy)
+            write_atomic(output, lambda f: torch.jit.save(scripted, f))
+    else:
+        sequential = policy.to_sequential()
+        layers = [[m.in_features, m.out_features] for m in policy.layers]
+        payload = {
+            "state_dict": sequential.state_dict(),
+            "layers": layers,
+            "activation": "tanh",
+            "observation": "clock" if config.env.controller == "open_loop" else "joint_angles",
+        }
+        write_atomic(output, lambda f: torch.save(payload, f))
+    print(output)
+    return 0
+
+
+def info(args: argparse.Namespace) -> int:
+    """Prints versions, physics backends and cores."""
+    import platform
+    from importlib.metadata import version
+
+    from hexrl.envs import available_backends
+    from hexrl.envs.mujoco_backend import available_cores
+
+    packages = ["hexrl", "torch", "torchrl", "tensordict", "mujoco", "gymnasium", "numpy"]
+    print(f"python {platform.python_version()} ({platform.platform()})")
+    for name in packages:
+        print(f"{name} {version(name)}")
+    print(f"backends: {', '.join(available_backends())}")
+    print(f"cores available: {available_cores()}")
+    print(f"cuda: {torch.cuda.is_available()}")
+    return 0
+
+
+def _fail(message: str) -> int:
+    print(f"hexrl: error: {message}", file=sys.stderr)
+    return 2
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -60,18 +179,45 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--num-envs", type=int, default=16, help="episodes to run (default 16)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=demo)
+    p = commands.add_parser(
+        "train",
+        help="train from a config, or resume a run",
+        description="Train from a YAML config with key=value overrides, or resume a run.",
+        epilog="example: hexrl train configs/random_search/open_loop.yaml seed=3 total_frames=2e6",
+    )
+    p.add_argument("config", nargs="?", help="a YAML run config, e.g. configs/random_search/...")
+    p.add_argument("overrides", nargs="*", help="key=value config overrides, e.g. seed=3")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue this run from its checkpoint")
+    p.set_defaults(run=train)
+    p = commands.add_parser("evaluate", help="replay a run's best policy")
+    p.add_argument("run_dir", help="the run's directory")
+    p.add_argument("--episodes", type=int, default=1, help="episodes to run (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the reset noise (default 0)")
+    p.set_defaults(run=evaluate)
+    p = commands.add_parser("export", help="write a run's best policy for use without hexrl")
+    p.add_argument("run_dir", help="the run's directory")
+    p.add_argument("--format", choices=["torchscript", "state_dict"], default="torchscript")
+    p.add_argument("--output", "-o", help="default RUN_DIR/policy.pt or policy.state_dict.pt")
+    p.set_defaults(run=export)
+    p = commands.add_parser("info", help="versions, physics backends and cores")
+    p.set_defaults(run=info)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexrl` command; returns the exit code."""
+    from hexrl.checkpoint import CheckpointError
+
     args = _parser().parse_args(argv)
     # The physics threads take every core; torch's own threads would spin against them.
     torch.set_num_threads(1)
-    if getattr(args, "num_envs", 1) < 1:
-        print(f"hexrl: error: --num-envs must be >= 1, got {args.num_envs}", file=sys.stderr)
-        return 2
-    return args.run(args)
+    for name in ("num_envs", "episodes"):
+        if getattr(args, name, 1) < 1:
+            return _fail(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    try:
+        return args.run(args)
+    except (CheckpointError, ValueError, FileExistsError) as error:
+        return _fail(str(error))
 
 
 if __name__ == "__main__":

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 
 import pytest
+import torch
 
+from hexrl import checkpoint
 from hexrl.cli import main
 
 
@@ -39,8 +43,118 @@ def test_bad_arguments_exit_non_zero_with_a_message():
     assert out.returncode == 2 and "invalid choice: 'x'" in out.stderr
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["demo", "--help"]])
+@pytest.mark.parametrize(
+    "argv",
+    [["--help"], *([c, "--help"] for c in ("demo", "train", "evaluate", "export", "info"))],
+)
 def test_help_exits_zero(argv):
     with pytest.raises(SystemExit) as exit_info:
         main(argv)
     assert exit_info.value.code == 0
+
+
+TINY = """
+seed: 2
+total_frames: 2000
+env: {controller: open_loop, num_envs: 3, num_threads: 1}
+algorithm: {name: random_search, hidden: [2, 2], population_size: 3}
+checkpoint: {every: 1000}
+evaluation: {every: 1000}
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A finished 3-step random-search run from the command line; returns its directory.
+
+    Shared by the module's tests, which only read it."""
+    tmp_path = tmp_path_factory.mktemp("cli")
+    config = tmp_path / "tiny.yaml"
+    config.write_text(TINY)
+    run_dir = tmp_path / "run"
+    with contextlib.redirect_stdout(io.StringIO()) as stdout:
+        assert main(["train", str(config), f"run_dir={run_dir}"]) == 0
+    out = stdout.getvalue()
+    assert out.startswith("2,997 frames in ") and f"run in {run_dir}" in out
+    return run_dir
+
+
+def test_train_writes_config_checkpoints_metrics_and_tensorboard(tiny_run):
+    assert sorted(p.name for p in tiny_run.iterdir()) == [
+        "checkpoints",
+        "config.yaml",
+        "metrics.jsonl",
+        "tensorboard",
+    ]
+    assert "population_size: 3" in (tiny_run / "config.yaml").read_text()
+
+
+def test_evaluate_replays_the_best_distance(tiny_run, capsys):
+    _, payload = checkpoint.load_latest(tiny_run)
+    best = payload["algorithm"]["best_fitness"]
+    assert main(["evaluate", str(tiny_run), "--episodes", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    distances = [float(line.split()[1]) for line in lines[2:4]]
+    assert distances == [round(best, 3)] * 2
+    assert all(0 <= float(x) <= 1 for x in lines[2].split()[2:])
+
+
+def test_export_files_load_with_torch_alone(tiny_run, capsys, tmp_path):
+    from hexrl.cli import _load_run
+
+    policy = _load_run(str(tiny_run))[0].policy()
+    observation = torch.linspace(0, 0.99, 7)[:, None]
+    assert main(["export", str(tiny_run)]) == 0
+    scripted = capsys.readouterr().out.strip()
+    plain = ["export", str(tiny_run), "--format", "state_dict", "-o", str(tmp_path / "p.pt")]
+    assert main(plain) == 0
+    capsys.readouterr()
+    # A fresh interpreter where importing hexrl fails: the files need torch only.
+    code = f"""
+import sys, torch
+sys.modules["hexrl"] = None
+m = torch.jit.load({scripted!r})
+x = torch.linspace(0, 0.99, 7)[:, None]
+torch.save(m(x), {str(tmp_path / "scripted_out.pt")!r})
+saved = torch.load({str(tmp_path / "p.pt")!r}, weights_only=True)
+layers = []
+for i, o in saved["layers"]:
+    layers += [torch.nn.Linear(i, o), torch.nn.Tanh()]
+net = torch.nn.Sequential(*layers)
+net.load_state_dict(saved["state_dict"])
+torch.save(net(x), {str(tmp_path / "plain_out.pt")!r})
+"""
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert torch.equal(torch.load(tmp_path / "scripted_out.pt"), policy(observation))
+    torch.testing.assert_close(torch.load(tmp_path / "plain_out.pt"), policy(observation))
+
+
+def test_info_lists_versions_backends_and_cores(capsys):
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    assert "torchrl 0.14" in out and "backends: mujoco" in out and "cores available: " in out
+
+
+def test_train_errors_exit_2_with_the_reason(tmp_path, capsys, tiny_run):
+    config = tiny_run.parent / "tiny.yaml"
+    assert main(["train"]) == 2
+    assert "needs either CONFIG or --resume" in capsys.readouterr().err
+    assert main(["train", str(config), "algorithm.hiden=[2]"]) == 2
+    assert (
+        "unknown key 'algorithm.hiden'; did you mean 'algorithm.hidden'" in capsys.readouterr().err
+    )
+    assert main(["train", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml does not exist" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tmp_path / "nowhere")]) == 2
+    assert "holds no checkpoint" in capsys.readouterr().err
+    assert main(["train", str(config), f"run_dir={tiny_run}"]) == 2
+    assert "already holds a run; continue it with `hexrl train --resume" in capsys.readouterr().err
+    assert main(["evaluate", str(tiny_run), "--episodes", "0"]) == 2
+    assert "--episodes must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_resume_of_a_finished_run_changes_nothing(tiny_run, capsys):
+    before = (tiny_run / "metrics.jsonl").read_text()
+    assert main(["train", "--resume", str(tiny_run)]) == 0
+    assert "has already spent its 2,000 frames" in capsys.readouterr().out
+    assert (tiny_run / "metrics.jsonl").read_text() == before

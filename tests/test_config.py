@@ -1,0 +1,93 @@
+"""Run configs: the shipped files load, and every bad file, key, type and value is named."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hexrl.config import (
+    ConfigError,
+    RandomSearchConfig,
+    RunConfig,
+    config_from_dict,
+    config_to_dict,
+    config_to_yaml,
+    load_config,
+)
+
+CONFIGS = Path(__file__).parents[1] / "configs"
+OPEN_LOOP = CONFIGS / "random_search" / "open_loop.yaml"
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.rglob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_config_loads(path):
+    config = load_config(path)
+    assert isinstance(config, RunConfig) and config.env.controller in path.stem
+
+
+def test_overrides_apply_and_floats_like_2e7_become_ints():
+    config = load_config(OPEN_LOOP, ["seed=3", "total_frames=2e7", "algorithm.hidden=[3,3]"])
+    assert config.seed == 3 and config.total_frames == 20_000_000
+    assert isinstance(config.total_frames, int) and config.algorithm.hidden == [3, 3]
+    assert isinstance(config.algorithm, RandomSearchConfig)
+
+
+def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
+    config = load_config(OPEN_LOOP, ["run_dir=somewhere", "evaluation.episodes=3"])
+    saved = tmp_path / "config.yaml"
+    saved.write_text(config_to_yaml(config))
+    assert load_config(saved) == config
+    assert config_from_dict(config_to_dict(config)) == config
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (
+            ["algorithm.populaton_size=3"],
+            r"override 'algorithm.populaton_size=3': unknown key 'algorithm.populaton_size'; "
+            r"did you mean 'algorithm.population_size'\?",
+        ),
+        (
+            ["env.controler=open_loop"],
+            r"unknown key 'env.controler'; did you mean 'env.controller'",
+        ),
+        (["colour=red"], r"unknown key 'colour' \(valid keys here: \['algorithm', 'seed'"),
+        (
+            ["algorithm.population_size=abc"],
+            r"algorithm.population_size: Value 'abc' of type 'str' could not be converted to Int",
+        ),
+        (["total_frames=2.5"], r"total_frames: Value '2.5' of type 'float' could not be converted"),
+        (["algorithm.population_size=0"], r"algorithm.population_size must be >= 1, got 0"),
+        (["env.controller=open_lop"], r"env.controller must be one of .* did you mean 'open_loop'"),
+        (["algorithm.name=random_serch"], r"algorithm.name must be one of \['random_search'\]"),
+        (["early_stop.metric=eval/distance"], r"early_stop.metric and threshold go together"),
+        (["seed"], r"override 'seed' must look like key=value"),
+        (["checkpoint.every=0"], r"checkpoint.every must be >= 1, got 0"),
+    ],
+)
+def test_bad_overrides_name_the_key(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(OPEN_LOOP, overrides)
+
+
+def test_bad_files_name_the_file_and_key(tmp_path):
+    with pytest.raises(ConfigError, match=r"config file .*missing.yaml does not exist"):
+        load_config(tmp_path / "missing.yaml")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("seed: [1,\n")
+    with pytest.raises(ConfigError, match=r"broken.yaml is not valid YAML"):
+        load_config(broken)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("env:\n  num_env: 4\n")
+    with pytest.raises(
+        ConfigError,
+        match=r"typo.yaml: unknown key 'env.num_env'; did you mean "
+        r"'env.num_envs'",
+    ):
+        load_config(typo)
+    listing = tmp_path / "list.yaml"
+    listing.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match=r"list.yaml must hold a mapping of keys, got list"):
+        load_config(listing)
