@@ -60,6 +60,9 @@ def train(args: argparse.Namespace) -> int:
     from hexrl.config import load_config
     from hexrl.trainer import Trainer
 
+    if args.resume is not None and args.config is not None and "=" in args.config:
+        # argparse gave the first key=value to the optional CONFIG
+        args.config, args.overrides = None, [args.config, *args.overrides]
     if (args.config is None) == (args.resume is None):
         return _fail("train needs either CONFIG or --resume RUN_DIR (not both)")
     if args.resume is not None:
@@ -74,11 +77,15 @@ def train(args: argparse.Namespace) -> int:
     if trainer.iteration == iterations:
         print(f"{trainer.run_dir} has already spent its {trainer.total_frames:,} frames")
         return 0
-    best = metrics.get("eval/distance", metrics.get("train/best_distance", float("nan")))
     fps = trainer.frames / trainer.elapsed if trainer.elapsed else float("nan")
+    distances = "".join(
+        f"; {tag} {metrics[tag]:.3f} m"
+        for tag in ("train/best_distance", "eval/distance")
+        if tag in metrics
+    )
     print(
-        f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s); "
-        f"best distance {best:.3f} m; run in {trainer.run_dir}"
+        f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s)"
+        f"{distances}; run in {trainer.run_dir}"
     )
     if trainer.stop_reason:
         print(f"stopped early: {trainer.stop_reason}")

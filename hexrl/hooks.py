@@ -30,7 +30,9 @@ from typing import TYPE_CHECKING, Any
 from tqdm.auto import tqdm
 
 from hexrl._checks import check_choice, check_positive_int
+from hexrl.algorithms.evaluation import evaluate_policy
 from hexrl.checkpoint import write_atomic
+from hexrl.envs import HexapodEnv
 
 if TYPE_CHECKING:
     from hexrl.trainer import Trainer
@@ -101,6 +103,7 @@ class TensorBoard(Hook):
         self.logger = None
 
     def setup(self, trainer: Trainer) -> None:
+        # Imported here: TensorBoard's writer costs a second of import time to every command.
         from hexrl._tensorboard import ResumableTensorboardLogger
 
         path = _run_path(trainer, "tensorboard", self.log_dir)
@@ -271,8 +274,6 @@ class Evaluation(Hook):
         self.env = None
 
     def setup(self, trainer: Trainer) -> None:
-        from hexrl.envs import HexapodEnv
-
         train_env = trainer.algorithm.env
         self.env = HexapodEnv(
             controller=train_env.controller,
@@ -284,8 +285,6 @@ class Evaluation(Hook):
     def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
         if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
             return None
-        from hexrl.algorithms.evaluation import evaluate_policy
-
         self.env.set_seed(self.seed)
         distance = evaluate_policy(self.env, trainer.algorithm.policy()).fitness
         return {"eval/distance": float(distance.mean()), "eval/distance_min": float(distance.min())}

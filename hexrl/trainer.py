@@ -22,7 +22,8 @@ class Trainer:
 
     One iteration calls, in order: every hook's `pre_steps_log`, `algorithm.step()`, every
     hook's `post_steps`, then every hook's `post_steps_log` with the iteration's metrics (the
-    algorithm's, the hooks' and the trainer's `time/` ones), and finally writes a checkpoint if
+    algorithm's, the hooks' and the trainer's: `time/frames_per_second`, the step's frames over
+    its seconds, and `time/elapsed`, seconds so far), and finally writes a checkpoint if
     a hook asked for one, so a checkpoint never precedes data its hooks logged. Names follow
     TorchRL's `Trainer` hook points (see `hexrl.hooks.Hook`).
 
@@ -229,7 +230,7 @@ class Trainer:
         self.seed = counters["seed"]
         self.iteration = counters["iteration"]
         self.elapsed = counters["elapsed"]
-        self.stop_reason = None  # a resumed run goes on; its hooks decide again
+        self.stop_reason = counters["stop_reason"]  # an early-stopped run stays stopped
         checkpoint.set_rng_state(payload["rng"])
         self._seeded = True
         self._last_checkpoint = self.frames

@@ -151,6 +151,12 @@ def test_train_errors_exit_2_with_the_reason(tmp_path, capsys, tiny_run):
     assert "already holds a run; continue it with `hexrl train --resume" in capsys.readouterr().err
     assert main(["evaluate", str(tiny_run), "--episodes", "0"]) == 2
     assert "--episodes must be >= 1, got 0" in capsys.readouterr().err
+    assert main(["train", str(config), "--resume", str(tiny_run)]) == 2
+    assert "either CONFIG or --resume RUN_DIR (not both)" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tiny_run), "seed=3"]) == 2
+    assert "--resume takes no key=value overrides, got ['seed=3']" in capsys.readouterr().err
+    assert main(["evaluate", str(tmp_path)]) == 2
+    assert "holds no checkpoint" in capsys.readouterr().err
 
 
 def test_resume_of_a_finished_run_changes_nothing(tiny_run, capsys):
