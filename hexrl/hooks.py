@@ -220,9 +220,9 @@ class Progress(Hook):
     def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
         if trainer.frames > self._bar.total:  # the last step overshoots the budget
             self._bar.total = trainer.frames
-        self._bar.update(trainer.frames - self._bar.n)
         if self.metric in metrics:
             self._bar.set_postfix_str(f"{self.metric} {metrics[self.metric]:.3f}", refresh=False)
+        self._bar.update(trainer.frames - self._bar.n)
 
     def shutdown(self, trainer: Trainer) -> None:
         if self._bar is not None:

@@ -63,8 +63,10 @@ class Trainer:
                 f"algorithm must be a hexrl.algorithms.Algorithm, got {type(algorithm).__name__}"
             )
         check_positive_int("total_frames", total_frames)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise TypeError(f"seed must be an int >= 0, got {seed!r} ({type(seed).__name__})")
+        if seed < 0:
+            raise ValueError(f"seed must be an int >= 0, got {seed}")
         for i, hook in enumerate(hooks):
             if not isinstance(hook, Hook):
                 raise TypeError(f"hooks[{i}] must be a hexrl.hooks.Hook, got {type(hook).__name__}")
@@ -160,8 +162,9 @@ class Trainer:
         self.metrics = {}
         for hook in self.hooks:
             self.metrics.update(hook.pre_steps_log(self) or {})
+        step_start = time.perf_counter()
         self.metrics.update(self.algorithm.step())
-        step_seconds = time.perf_counter() - start
+        step_seconds = time.perf_counter() - step_start
         if self.frames <= frames_before:
             raise RuntimeError(
                 f"{type(self.algorithm).__name__}.step() spent no frames "
