@@ -7,6 +7,7 @@ from typing import NamedTuple
 
 import torch
 from tensordict.nn import TensorDictModule
+from torchrl.envs import EnvBase
 
 from hexrl.envs import EPISODE_STEPS, HexapodEnv
 from hexrl.envs.task import clock
@@ -27,29 +28,44 @@ class Evaluation(NamedTuple):
     diverged: torch.Tensor
 
 
-def evaluate(env: HexapodEnv, mlp: MLP, params: torch.Tensor) -> Evaluation:
+def evaluate(
+    env: EnvBase,
+    mlp: MLP,
+    params: torch.Tensor,
+    *,
+    max_steps: int = EPISODE_STEPS,
+    fitness_key: str = "distance",
+    descriptor_key: str = "descriptor",
+) -> Evaluation:
     """Runs one episode of each of P policies and returns their fitness and descriptors.
 
-    Open-loop policies without reset noise see the same clock every episode, so their actions
-    are computed up front and the whole episode runs in one physics call (`run_open_loop`).
-    Otherwise the env's N envs step P policies at a time through `env.rollout`; a last,
-    partial batch is padded with copies of its final policy, whose results are dropped.
+    Open-loop hexapod policies without reset noise see the same clock every episode, so their
+    actions are computed up front and the whole episode runs in one physics call
+    (`run_open_loop`). Otherwise the env's N envs step P policies at a time through
+    `env.rollout`; a last, partial batch is padded with copies of its final policy, whose
+    results are dropped. That path takes any TorchRL env of batch `[N]` that reads
+    `"action"`, writes `"observation"`, and reports the episode's fitness `[N, 1]` and
+    descriptor `[N, D]` under the given keys where `"done"` is set.
 
     Args:
         env: the env whose controller and reset noise the episodes use.
         mlp: the policies' architecture.
         params: `[P, n]` float32 parameters.
+        max_steps: the episode length (an episode also ends at its first `done`).
+        fitness_key: where the env reports the episode's fitness.
+        descriptor_key: where it reports the episode's descriptor.
 
     Returns:
-        The P episodes' results. Callers charge 333 frames per episode, as the paper counts,
-        diverged or not.
+        The P episodes' results. Callers charge `max_steps` frames per episode, as the paper
+        counts, whether it ended early or not.
     """
     if _is_fixed_open_loop(env):
         t = clock(torch.arange(EPISODE_STEPS))  # [T, 1]
         return _run_open_loop(env, mlp(params, t.expand(len(params), *t.shape)))  # [P, T, 18]
     n = env.batch_size[0]
+    keys = (max_steps, fitness_key, descriptor_key)
     results = [
-        _rollout_population(env, mlp, params[lo : lo + n]) for lo in range(0, len(params), n)
+        _rollout_population(env, mlp, params[lo : lo + n], keys) for lo in range(0, len(params), n)
     ]
     return Evaluation(*(torch.cat(parts) for parts in zip(*results, strict=True)))
 
@@ -76,8 +92,12 @@ def evaluate_policy(env: HexapodEnv, policy: Callable[[torch.Tensor], torch.Tens
     return _rollout(env, policy, n)
 
 
-def _is_fixed_open_loop(env: HexapodEnv) -> bool:
-    return env.controller == "open_loop" and env.task.reset_noise_scale == 0
+def _is_fixed_open_loop(env: EnvBase) -> bool:
+    return (
+        isinstance(env, HexapodEnv)
+        and env.controller == "open_loop"
+        and env.task.reset_noise_scale == 0
+    )
 
 
 def _run_open_loop(env: HexapodEnv, action: torch.Tensor) -> Evaluation:
@@ -85,22 +105,33 @@ def _run_open_loop(env: HexapodEnv, action: torch.Tensor) -> Evaluation:
     return Evaluation(out["distance"], out["descriptor"], out["diverged"])
 
 
-def _rollout(env: HexapodEnv, act: Callable[[torch.Tensor], torch.Tensor], p: int) -> Evaluation:
+def _rollout(
+    env: EnvBase,
+    act: Callable[[torch.Tensor], torch.Tensor],
+    p: int,
+    keys: tuple[int, str, str] = (EPISODE_STEPS, "distance", "descriptor"),
+) -> Evaluation:
     """Steps the env's N envs through one episode and keeps the first p results."""
+    max_steps, fitness_key, descriptor_key = keys
     module = TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
     with torch.no_grad():
-        td = env.rollout(EPISODE_STEPS, module, break_when_any_done=False)["next"]
-    # An env that diverged restarts and keeps going; its episode is the one up to the first done.
-    last = td["done"][..., 0].to(torch.int64).argmax(1)[:p]  # [p]
+        td = env.rollout(max_steps, module, break_when_any_done=False)["next"]
+    # An env that ended early (diverged) restarts and keeps going: its episode is the one up
+    # to its first done, or the whole rollout if it never ended.
+    done = td["done"][:p, :, 0]  # [p, T]
+    last = torch.where(done.any(1), done.to(torch.int64).argmax(1), done.shape[1] - 1)
     rows = torch.arange(p)
+    diverged = td.get("diverged", None)
     return Evaluation(
-        td["distance"][rows, last, 0],
-        td["descriptor"][rows, last],
-        td["diverged"][rows, last, 0],
+        td[fitness_key][rows, last, 0],
+        td[descriptor_key][rows, last],
+        diverged[rows, last, 0] if diverged is not None else torch.zeros(p, dtype=torch.bool),
     )
 
 
-def _rollout_population(env: HexapodEnv, mlp: MLP, params: torch.Tensor) -> Evaluation:
+def _rollout_population(
+    env: EnvBase, mlp: MLP, params: torch.Tensor, keys: tuple[int, str, str]
+) -> Evaluation:
     n, p = env.batch_size[0], len(params)
     if p < n:
         params = torch.cat([params, params[-1:].expand(n - p, -1)])
@@ -108,4 +139,4 @@ def _rollout_population(env: HexapodEnv, mlp: MLP, params: torch.Tensor) -> Eval
     def act(observation: torch.Tensor) -> torch.Tensor:  # [N, O] -> [N, 18]
         return mlp(params, observation[:, None, :])[:, 0]
 
-    return _rollout(env, act, p)
+    return _rollout(env, act, p, keys)
