@@ -1,7 +1,8 @@
 """Learning algorithms, each an `Algorithm` that `hexrl.Trainer` runs.
 
 - `RandomSearch`: random policies, keep the best (the paper's baseline).
-- `GridArchive`: MAP-Elites' grid of elites over the 6-D contact descriptor.
+- `MAPElites`: the paper's quality-diversity algorithm, on a `GridArchive` of elites over
+  the 6-D contact descriptor; `operators` holds its mutations, `picture` draws the archive.
 - `evaluate`: one episode for each of a `[P, n]` population of MLP policies;
   `evaluate_policy`: N episodes of one policy module.
 """
@@ -9,6 +10,15 @@
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import Algorithm
 from hexrl.algorithms.evaluation import Evaluation, evaluate, evaluate_policy
+from hexrl.algorithms.map_elites import MAPElites
 from hexrl.algorithms.random_search import RandomSearch
 
-__all__ = ["Algorithm", "Evaluation", "GridArchive", "RandomSearch", "evaluate", "evaluate_policy"]
+__all__ = [
+    "Algorithm",
+    "Evaluation",
+    "GridArchive",
+    "MAPElites",
+    "RandomSearch",
+    "evaluate",
+    "evaluate_policy",
+]
