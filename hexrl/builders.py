@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from hexrl import hooks as hk
-from hexrl.algorithms import Algorithm, RandomSearch
+from hexrl.algorithms import Algorithm, MAPElites, RandomSearch
 from hexrl.checkpoint import list_checkpoints, write_atomic
 from hexrl.config import EnvConfig, RunConfig, config_from_dict, config_to_dict, config_to_yaml
 from hexrl.envs import HexapodEnv, make_env
@@ -43,8 +43,28 @@ def _random_search(config: RunConfig, env: HexapodEnv) -> RandomSearch:
     )
 
 
+def _map_elites(config: RunConfig, env: HexapodEnv) -> MAPElites:
+    a = config.algorithm
+    return MAPElites(
+        env,
+        hidden=list(a.hidden),
+        bins=a.bins,
+        batch_size=a.batch_size,
+        initial_batches=a.initial_batches,
+        mutation=a.mutation,
+        mutation_rate=a.mutation_rate,
+        eta=a.eta,
+        sigma=a.sigma,
+        sigma_iso=a.sigma_iso,
+        sigma_line=a.sigma_line,
+        param_range=a.param_range,
+        seed=config.seed,
+    )
+
+
 ALGORITHMS: dict[str, Callable[[RunConfig, HexapodEnv], Algorithm]] = {
-    "random_search": _random_search
+    "random_search": _random_search,
+    "map_elites": _map_elites,
 }
 """The builder of each `algorithm.name`."""
 

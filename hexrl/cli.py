@@ -114,7 +114,10 @@ def evaluate(args: argparse.Namespace) -> int:
 
     algorithm, config, path = _load_run(args.run_dir)
     env = build_env(config.env, seed=args.seed, num_envs=args.episodes, num_threads=1)
-    result = evaluate_policy(env, algorithm.policy())
+    if args.cell is not None and not hasattr(algorithm, "archive"):
+        return _fail(f"--cell needs a MAP-Elites run, {args.run_dir} ran {config.algorithm.name}")
+    policy = algorithm.policy() if args.cell is None else algorithm.policy(args.cell)
+    result = evaluate_policy(env, policy)
     print(f"{path}: {args.episodes} episodes ({config.env.controller}, seed {args.seed})")
     print(f"{'episode':>7} {'distance (m)':>13}   descriptor: contact fraction of legs 0-5")
     for i, (d, c) in enumerate(
@@ -127,11 +130,24 @@ def evaluate(args: argparse.Namespace) -> int:
 
 
 def export(args: argparse.Namespace) -> int:
-    """Writes a run's best policy as a file that loads without hexrl."""
+    """Writes a run's best policy (or a MAP-Elites cell's elite, or the archive's picture) as a
+    file that loads without hexrl."""
+    from hexrl.algorithms import MAPElites
+    from hexrl.algorithms.picture import save_archive_figure
     from hexrl.checkpoint import write_atomic
 
     algorithm, config, _ = _load_run(args.run_dir)
-    policy = algorithm.policy()
+    if (args.cell is not None or args.format == "picture") and not isinstance(algorithm, MAPElites):
+        what = "--cell" if args.cell is not None else "--format picture"
+        return _fail(f"{what} needs a MAP-Elites run, {args.run_dir} ran {config.algorithm.name}")
+    if args.format == "picture":
+        print(
+            save_archive_figure(
+                algorithm.archive, args.output or Path(args.run_dir) / "archive.png"
+            )
+        )
+        return 0
+    policy = algorithm.policy() if args.cell is None else algorithm.policy(args.cell)
     suffix = ".pt" if args.format == "torchscript" else ".state_dict.pt"
     output = Path(args.output or Path(args.run_dir) / f"policy{suffix}")
     if args.format == "torchscript":
@@ -200,11 +216,20 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", help="the run's directory")
     p.add_argument("--episodes", type=int, default=1, help="episodes to run (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seeds the reset noise (default 0)")
+    p.add_argument("--cell", type=int, help="MAP-Elites: this cell's elite, not the best")
     p.set_defaults(run=evaluate)
     p = commands.add_parser("export", help="write a run's best policy for use without hexrl")
     p.add_argument("run_dir", help="the run's directory")
-    p.add_argument("--format", choices=["torchscript", "state_dict"], default="torchscript")
-    p.add_argument("--output", "-o", help="default RUN_DIR/policy.pt or policy.state_dict.pt")
+    p.add_argument(
+        "--format",
+        choices=["torchscript", "state_dict", "picture"],
+        default="torchscript",
+        help="the policy as TorchScript (default) or weights, or a MAP-Elites archive as a PNG",
+    )
+    p.add_argument("--cell", type=int, help="MAP-Elites: this cell's elite, not the best")
+    p.add_argument(
+        "--output", "-o", help="default RUN_DIR/policy.pt, policy.state_dict.pt or archive.png"
+    )
     p.set_defaults(run=export)
     p = commands.add_parser("info", help="versions, physics backends and cores")
     p.set_defaults(run=info)

@@ -80,7 +80,54 @@ class RandomSearchConfig:
         _at_least("param_range", self.param_range, 0, strict=True)
 
 
-ALGORITHM_CONFIGS: dict[str, type] = {"random_search": RandomSearchConfig}
+@dataclass
+class MAPElitesConfig:
+    """`hexrl.algorithms.MAPElites`; defaults are the paper's selected closed-loop settings."""
+
+    name: str = "map_elites"
+    """The algorithm."""
+    hidden: list[int] = field(default_factory=lambda: [4, 5])
+    """The MLP's hidden widths."""
+    bins: int = 4
+    """Archive bins per leg ("base" in the paper's table): 4 gives 4,096 cells, 5 gives 15,625."""
+    batch_size: int = 200
+    """Evaluations per generation."""
+    initial_batches: int = 2
+    """Random batches evaluated first (sferes2's qd branch: 2)."""
+    mutation: str = "polynomial"
+    """"polynomial", "gaussian" or "iso_line"."""
+    mutation_rate: float = 0.188637
+    """Per-gene mutation probability (paper: 0.0891977 open loop, 0.188637 closed loop)."""
+    eta: float = 10.0
+    """Polynomial mutation's distribution index."""
+    sigma: float = 0.05
+    """Gaussian mutation's deviation, gene units."""
+    sigma_iso: float = 0.01
+    """iso+line's isotropic deviation."""
+    sigma_line: float = 0.2
+    """iso+line's deviation along the line."""
+    param_range: float = 1.0
+    """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
+
+    def __post_init__(self) -> None:
+        if not self.hidden:
+            raise ValueError("hidden must list at least one layer width, got []")
+        for i, width in enumerate(self.hidden):
+            _at_least(f"hidden[{i}]", width, 1)
+        for name in ("bins", "batch_size", "initial_batches"):
+            _at_least(name, getattr(self, name), 1)
+        check_choice("mutation", self.mutation, ["polynomial", "gaussian", "iso_line"])
+        if not 0 <= self.mutation_rate <= 1:
+            raise ValueError(f"mutation_rate must be in [0, 1], got {self.mutation_rate}")
+        for name in ("eta", "sigma", "sigma_iso", "sigma_line"):
+            _at_least(name, getattr(self, name), 0)
+        _at_least("param_range", self.param_range, 0, strict=True)
+
+
+ALGORITHM_CONFIGS: dict[str, type] = {
+    "random_search": RandomSearchConfig,
+    "map_elites": MAPElitesConfig,
+}
 """The section type of each `algorithm.name`."""
 
 

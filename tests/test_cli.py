@@ -164,3 +164,37 @@ def test_resume_of_a_finished_run_changes_nothing(tiny_run, capsys):
     assert main(["train", "--resume", str(tiny_run)]) == 0
     assert "has already spent its 2,000 frames" in capsys.readouterr().out
     assert (tiny_run / "metrics.jsonl").read_text() == before
+
+
+TINY_ME = """
+seed: 1
+total_frames: 4000
+env: {controller: open_loop, num_envs: 4, num_threads: 1}
+algorithm: {name: map_elites, hidden: [2, 2], batch_size: 4, bins: 2}
+checkpoint: {every: null}
+log: {image_every: 2000}
+"""
+
+
+def test_map_elites_runs_and_exports_cells_and_its_picture(tmp_path, capsys, tiny_run):
+    config = tmp_path / "me.yaml"
+    config.write_text(TINY_ME)
+    run_dir = tmp_path / "me"
+    assert main(["train", str(config), f"run_dir={run_dir}"]) == 0
+    _, payload = checkpoint.load_latest(run_dir)
+    fitness = payload["algorithm"]["archive"]["fitness"]
+    cell = int(torch.isfinite(fitness).nonzero()[0])
+    capsys.readouterr()
+    assert main(["evaluate", str(run_dir), "--cell", str(cell)]) == 0
+    assert float(capsys.readouterr().out.splitlines()[2].split()[1]) == round(
+        float(fitness[cell]), 3
+    )
+    assert main(["export", str(run_dir), "--format", "picture"]) == 0
+    assert (run_dir / "archive.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["export", str(run_dir), "--cell", str(cell), "-o", str(tmp_path / "c.pt")]) == 0
+    capsys.readouterr()
+    assert main(["export", str(tiny_run), "--format", "picture"]) == 2
+    assert "--format picture needs a MAP-Elites run" in capsys.readouterr().err
+    empty = int((~torch.isfinite(fitness)).nonzero()[0])
+    assert main(["evaluate", str(run_dir), "--cell", str(empty)]) == 2
+    assert f"cell {empty} holds no elite" in capsys.readouterr().err

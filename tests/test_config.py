@@ -61,7 +61,10 @@ def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
         (["total_frames=2.5"], r"total_frames: Value '2.5' of type 'float' could not be converted"),
         (["algorithm.population_size=0"], r"algorithm.population_size must be >= 1, got 0"),
         (["env.controller=open_lop"], r"env.controller must be one of .* did you mean 'open_loop'"),
-        (["algorithm.name=random_serch"], r"algorithm.name must be one of \['random_search'\]"),
+        (
+            ["algorithm.name=random_serch"],
+            r"algorithm.name must be one of .*; did you mean 'random_search'",
+        ),
         (["early_stop.metric=eval/distance"], r"early_stop.metric and threshold go together"),
         (["seed"], r"override 'seed' must look like key=value"),
         (["checkpoint.every=0"], r"checkpoint.every must be >= 1, got 0"),

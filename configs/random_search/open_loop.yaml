@@ -9,7 +9,7 @@ algorithm:
   name: random_search
   hidden: [4, 4]              # one of the paper's open-loop PPO nets (hexapod-facts §4)
   population_size: 200
-  param_range: 1.0
+  param_range: 5.0             # U(-5, 5): with [-1, 1] the clock-driven gaits stay weak (see README)
 checkpoint:
   every: 2_000_000
   keep: 3
