@@ -1,0 +1,107 @@
+"""MAP-Elites speed: evaluations/s against the raw physics, and archive insertion against pyribs.
+
+(1) Per controller, after a warm-up, each round times one generation of B = 200 offspring
+    twice: (a) the raw physics, `backend.run_episodes` on the joint targets those exact
+    offspring produce (computed beforehand from the same archive and generator state), and
+    (m) `MAPElites.step()`: select, mutate, evaluate, insert. Targets: m/a >= 0.9 open loop,
+    >= 0.8 closed loop. Closed loop (a) replays the recorded targets from the noise-free pose.
+(2) The median time to insert a batch of 200 into a 15,625-cell (5 bins, 6-D) archive, hexrl's
+    `GridArchive.insert` next to pyribs' `GridArchive.add` on the same batches
+    (`pip install ribs`, a benchmark-only extra: `pip install -e ".[bench]"`).
+
+    python benchmarks/map_elites.py [--rounds 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from trainer_overhead import recorded_targets  # a sibling script: benchmarks/ is on sys.path
+
+from hexrl.algorithms import GridArchive, MAPElites
+from hexrl.envs import HexapodEnv
+
+
+def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
+    env = HexapodEnv(controller=controller, num_envs=200, seed=0)
+    replay = HexapodEnv(controller=controller, num_envs=200, seed=0)
+    hidden = [4, 4] if controller == "open_loop" else [4, 5]
+    rate = 0.0891977 if controller == "open_loop" else 0.188637
+    me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0)
+    me.step(), me.step()  # the random start and a first generation, untimed
+    zeros = torch.zeros(200, 18, dtype=torch.float64)
+    rates = {"a": [], "m": []}
+    for _ in range(rounds):
+        state = me.state_dict()
+        params = me._to_params(me._offspring())  # what the next step() will evaluate
+        me.load_state_dict(state)
+        targets = recorded_targets(replay, me.mlp, params)
+        start = time.perf_counter()
+        env.backend.run_episodes(targets, zeros, zeros)
+        rates["a"].append(200 / (time.perf_counter() - start))
+        start = time.perf_counter()
+        me.step()
+        rates["m"].append(200 / (time.perf_counter() - start))
+    env.close(), replay.close()
+    return rates
+
+
+def insertion(num_batches: int = 300) -> tuple[float, float | None]:
+    """Median milliseconds per 200-individual insertion: hexrl's, pyribs' (None if absent)."""
+    n, g = 209, torch.Generator().manual_seed(0)
+    batches = [
+        (
+            torch.rand(200, n, generator=g),
+            torch.randn(200, generator=g),
+            torch.rand(200, 6, generator=g),
+        )
+        for _ in range(num_batches)
+    ]
+    archive = GridArchive(num_params=n, bins=5)
+    mine = []
+    for params, fitness, descriptor in batches:
+        start = time.perf_counter()
+        archive.insert(params, fitness, descriptor)
+        mine.append(time.perf_counter() - start)
+    try:
+        from ribs.archives import GridArchive as RibsArchive
+    except ImportError:
+        return statistics.median(mine) * 1e3, None
+    ribs = RibsArchive(solution_dim=n, dims=[5] * 6, ranges=[(0.0, 1.0)] * 6)
+    theirs = []
+    for params, fitness, descriptor in batches:
+        p, f, d = params.numpy(), fitness.numpy(), descriptor.numpy()
+        start = time.perf_counter()
+        ribs.add(p, f, d)
+        theirs.append(time.perf_counter() - start)
+    return statistics.median(mine) * 1e3, statistics.median(theirs) * 1e3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args()
+    torch.set_num_threads(1)  # as `hexrl` does: the physics threads take the cores
+    print(f"(1) evaluations/s, one generation of 200 per round, median of {args.rounds} rounds")
+    print(f"{'controller':<12}{'a raw':>9}{'m step':>9}{'m/a':>7}   per-round m/a")
+    for controller in ("open_loop", "closed_loop"):
+        r = evaluations(controller, args.rounds)
+        ratio = [m / a for m, a in zip(r["m"], r["a"], strict=True)]
+        print(
+            f"{controller:<12}{statistics.median(r['a']):>9,.0f}{statistics.median(r['m']):>9,.0f}"
+            f"{statistics.median(ratio):>7.3f}   " + ", ".join(f"{x:.3f}" for x in ratio)
+        )
+    mine, theirs = insertion()
+    print("(2) median ms to insert 200 into 15,625 cells (300 batches, n = 209)")
+    print(f"hexrl GridArchive.insert {mine:.3f} ms; ", end="")
+    if theirs is None:
+        print("pyribs not installed (pip install ribs)")
+    else:
+        print(f"pyribs GridArchive.add {theirs:.3f} ms; ratio pyribs/hexrl {theirs / mine:.2f}")
+
+
+if __name__ == "__main__":
+    main()
