@@ -19,6 +19,8 @@ import torch
 
 FORMAT = 1
 """Bumped when the layout below changes incompatibly."""
+_UMASK = os.umask(0)
+os.umask(_UMASK)  # read once: os.umask can only be read by setting it
 _REQUIRED = ("format", "frames", "trainer", "algorithm", "hooks", "rng", "config")
 
 
@@ -41,6 +43,7 @@ def write_atomic(path: Path, write: Any) -> None:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; give it a normal file's mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
