@@ -6,8 +6,8 @@ and `hexrl train` get there.
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,47 +32,18 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
     return make_env("hexapod", **{**kwargs, **overrides})
 
 
-def _random_search(config: RunConfig, env: HexapodEnv) -> RandomSearch:
-    a = config.algorithm
-    return RandomSearch(
-        env,
-        hidden=list(a.hidden),
-        population_size=a.population_size,
-        param_range=a.param_range,
-        seed=config.seed,
-    )
-
-
-def _map_elites(config: RunConfig, env: HexapodEnv) -> MAPElites:
-    a = config.algorithm
-    return MAPElites(
-        env,
-        hidden=list(a.hidden),
-        bins=a.bins,
-        batch_size=a.batch_size,
-        initial_batches=a.initial_batches,
-        mutation=a.mutation,
-        mutation_rate=a.mutation_rate,
-        eta=a.eta,
-        sigma=a.sigma,
-        sigma_iso=a.sigma_iso,
-        sigma_line=a.sigma_line,
-        param_range=a.param_range,
-        seed=config.seed,
-    )
-
-
-ALGORITHMS: dict[str, Callable[[RunConfig, HexapodEnv], Algorithm]] = {
-    "random_search": _random_search,
-    "map_elites": _map_elites,
-}
-"""The builder of each `algorithm.name`."""
+ALGORITHMS: dict[str, type[Algorithm]] = {"random_search": RandomSearch, "map_elites": MAPElites}
+"""The class of each `algorithm.name`; its config section's fields are its keyword arguments."""
 
 
 def build_algorithm(config: RunConfig) -> Algorithm:
     """The algorithm and its training env."""
     env = build_env(config.env, seed=config.seed)
-    return ALGORITHMS[config.algorithm.name](config, env)
+    kwargs = {
+        f.name: getattr(config.algorithm, f.name) for f in dataclasses.fields(config.algorithm)
+    }
+    del kwargs["name"]
+    return ALGORITHMS[config.algorithm.name](env, **kwargs, seed=config.seed)
 
 
 def build_hooks(config: RunConfig) -> list[hk.Hook]:
