@@ -26,6 +26,12 @@ def check_positive_int(name: str, value: object) -> None:
         raise ValueError(f"{name} must be >= 1, got {value}")
 
 
+def check_positive_number(name: str, value: object) -> None:
+    """Raises ValueError unless `value` is a real number > 0."""
+    if isinstance(value, bool) or not (isinstance(value, int | float) and value > 0):
+        raise ValueError(f"{name} must be a number > 0, got {value!r}")
+
+
 def check_tensor(
     name: str, x: object, shape: tuple[int, ...], device: torch.device
 ) -> torch.Tensor:

@@ -35,6 +35,13 @@ def _at_least(name: str, value: float | None, low: float, *, strict: bool = Fals
         raise ValueError(f"{name} must be {'>' if strict else '>='} {low}, got {value}")
 
 
+def _check_hidden(hidden: list[int]) -> None:
+    if not hidden:
+        raise ValueError("hidden must list at least one layer width, got []")
+    for i, width in enumerate(hidden):
+        _at_least(f"hidden[{i}]", width, 1)
+
+
 @dataclass
 class EnvConfig:
     """The training env (`hexrl.HexapodEnv`)."""
@@ -72,10 +79,7 @@ class RandomSearchConfig:
     """Parameters are drawn from U(-param_range, param_range)."""
 
     def __post_init__(self) -> None:
-        if not self.hidden:
-            raise ValueError("hidden must list at least one layer width, got []")
-        for i, width in enumerate(self.hidden):
-            _at_least(f"hidden[{i}]", width, 1)
+        _check_hidden(self.hidden)
         _at_least("population_size", self.population_size, 1)
         _at_least("param_range", self.param_range, 0, strict=True)
 
@@ -110,10 +114,7 @@ class MAPElitesConfig:
     """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
 
     def __post_init__(self) -> None:
-        if not self.hidden:
-            raise ValueError("hidden must list at least one layer width, got []")
-        for i, width in enumerate(self.hidden):
-            _at_least(f"hidden[{i}]", width, 1)
+        _check_hidden(self.hidden)
         for name in ("bins", "batch_size", "initial_batches"):
             _at_least(name, getattr(self, name), 1)
         check_choice("mutation", self.mutation, ["polynomial", "gaussian", "iso_line"])

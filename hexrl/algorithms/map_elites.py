@@ -7,7 +7,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from hexrl._checks import check_choice, check_positive_int
+from hexrl._checks import check_choice, check_positive_int, check_positive_number
 from hexrl.algorithms import operators
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import Algorithm
@@ -73,8 +73,7 @@ class MAPElites(Algorithm):
         check_positive_int("batch_size", batch_size)
         check_positive_int("initial_batches", initial_batches)
         check_choice("mutation", mutation, MUTATIONS)
-        if not (isinstance(param_range, int | float) and param_range > 0):
-            raise ValueError(f"param_range must be a number > 0, got {param_range!r}")
+        check_positive_number("param_range", param_range)
         self.env = env
         self.mlp = MLP(observation_dim(env.controller), NUM_JOINTS, hidden or [4, 5])
         self.archive = GridArchive(

@@ -7,7 +7,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from hexrl._checks import check_positive_int
+from hexrl._checks import check_positive_int, check_positive_number
 from hexrl.algorithms.base import Algorithm
 from hexrl.algorithms.evaluation import evaluate
 from hexrl.envs import EPISODE_STEPS, HexapodEnv
@@ -49,8 +49,7 @@ class RandomSearch(Algorithm):
         seed: int | None = None,
     ) -> None:
         check_positive_int("population_size", population_size)
-        if not (isinstance(param_range, int | float) and param_range > 0):
-            raise ValueError(f"param_range must be a number > 0, got {param_range!r}")
+        check_positive_number("param_range", param_range)
         self.env = env
         self.mlp = MLP(observation_dim(env.controller), NUM_JOINTS, hidden or [4, 5])
         self.population_size = population_size
