@@ -127,10 +127,11 @@ class MAPElites(Algorithm):
         other = None
         if self.mutation == "iso_line":
             other = self._to_genes(self.archive.sample(self.batch_size, g))
-        self.generation += 1
         return self._mutate(parents, other, g)
 
     def step(self) -> dict[str, float]:
+        if self.archive.num_elites:  # past the random start: this step is a generation
+            self.generation += 1
         params = self._to_params(self._offspring())  # [B, n]
         fitness, descriptor, _ = evaluate(self.env, self.mlp, params)  # [B], [B, 6]
         rejected = self.archive.num_rejected
