@@ -33,9 +33,10 @@ def check_positive_number(name: str, value: object) -> None:
 
 
 def check_tensor(
-    name: str, x: object, shape: tuple[int, ...], device: torch.device
+    name: str, x: object, shape: tuple[int, ...], device: torch.device, *, finite: bool = True
 ) -> torch.Tensor:
-    """Checks that `x` is a finite floating-point tensor of `shape` on `device`.
+    """Checks that `x` is a floating-point tensor of `shape` on `device`, and finite if
+    `finite` (reading that back from a GPU waits for it, so hot paths there skip it).
 
     Returns:
         `x` itself.
@@ -52,7 +53,7 @@ def check_tensor(
         raise TypeError(f"{name} must be a floating-point tensor, got dtype {x.dtype}")
     if x.device != device:
         raise ValueError(f"{name} must be on device {device}, got {x.device}")
-    if not torch.isfinite(x).all():
+    if finite and not torch.isfinite(x).all():
         bad = (~torch.isfinite(x)).nonzero()[0].tolist()
         raise ValueError(f"{name} must be finite, got {x[tuple(bad)].item()} at index {bad}")
     return x

@@ -48,6 +48,8 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
         "num_threads": config.num_threads,
         "seed": seed,
     }
+    if config.device is not None:
+        kwargs["device"] = config.device
     return make_env("hexapod", **{**kwargs, **overrides})
 
 

@@ -10,31 +10,31 @@ from pathlib import Path
 
 import torch
 
-from hexrl.envs import EPISODE_STEPS, make_env
-
-
-def _random_gaits(num: int, seed: int) -> torch.Tensor:
-    """`[num, 333, 18]` random periodic open-loop actions: one sine per joint, 1 s period."""
-    g = torch.Generator().manual_seed(seed)
-    t = torch.arange(EPISODE_STEPS) * 0.015
-    amplitude, phase = torch.rand(num, 1, 18, generator=g), torch.rand(num, 1, 18, generator=g)
-    offset = torch.rand(num, 1, 18, generator=g) * 0.6 - 0.3
-    return offset + amplitude * torch.sin(2 * torch.pi * (t[None, :, None] + phase))
+from hexrl.envs import EPISODE_STEPS, make_env, random_gaits
 
 
 def demo(args: argparse.Namespace) -> int:
     """Runs a batch of episodes and prints each one's distance and descriptor."""
-    env = make_env("hexapod", controller=args.controller, num_envs=args.num_envs, seed=args.seed)
+    where = {} if args.device is None else {"device": args.device}
+    env = make_env(
+        "hexapod",
+        controller=args.controller,
+        num_envs=args.num_envs,
+        seed=args.seed,
+        backend=args.backend,
+        **where,
+    )
     start = time.perf_counter()
     if args.controller == "open_loop":
-        out = env.run_open_loop(_random_gaits(args.num_envs, args.seed))
+        out = env.run_open_loop(random_gaits(args.num_envs, args.seed).to(env.device))
         distance, descriptor = out["distance"], out["descriptor"]
         how = "random periodic gaits, open-loop fast path"
     else:
         g = torch.Generator().manual_seed(args.seed)
 
         def policy(td):  # uniform random actions from a seeded generator
-            return td.set("action", torch.rand(args.num_envs, 18, generator=g) * 2 - 1)
+            action = torch.rand(args.num_envs, 18, generator=g) * 2 - 1
+            return td.set("action", action.to(env.device))
 
         td = env.rollout(EPISODE_STEPS, policy, break_when_any_done=False)
         distance, descriptor = td["next", "distance"][:, -1, 0], td["next", "descriptor"][:, -1]
@@ -122,7 +122,8 @@ def evaluate(args: argparse.Namespace) -> int:
     policy = algorithm.policy() if args.cell is None else algorithm.policy(args.cell)
     if config.env.name != "hexapod":
         return _evaluate_gym(config, policy, args, path)
-    env = build_env(config.env, seed=args.seed, num_envs=args.episodes, num_threads=1)
+    threads = {"num_threads": 1} if config.env.backend == "mujoco" else {}  # a few episodes
+    env = build_env(config.env, seed=args.seed, num_envs=args.episodes, **threads)
     result = evaluate_policy(env, policy)
     print(f"{path}: {args.episodes} episodes ({config.env.controller}, seed {args.seed})")
     print(f"{'episode':>7} {'distance (m)':>13}   descriptor: contact fraction of legs 0-5")
@@ -213,7 +214,7 @@ def _observation_name(config) -> str:
 def info(args: argparse.Namespace) -> int:
     """Prints versions, physics backends and cores."""
     import platform
-    from importlib.metadata import version
+    from importlib.metadata import PackageNotFoundError, version
 
     from hexrl.envs import available_backends
     from hexrl.envs.mujoco_backend import available_cores
@@ -223,6 +224,12 @@ def info(args: argparse.Namespace) -> int:
     for name in packages:
         print(f"{name} {version(name)}")
     print(f"backends: {', '.join(available_backends())}")
+    for name in ("mujoco-warp", "warp-lang"):
+        try:
+            print(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            print(f"{name} not installed (backend 'warp' needs it: pip install -e '.[warp]')")
+            break
     print(f"cores available: {available_cores()}")
     print(f"cuda: {torch.cuda.is_available()}")
     return 0
@@ -240,6 +247,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=["open_loop", "closed_loop"], default="open_loop")
     p.add_argument("--num-envs", type=int, default=16, help="episodes to run (default 16)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--backend", default="mujoco", help="physics backend (default mujoco)")
+    p.add_argument("--device", help="the backend's device, e.g. cuda or cpu (default its own)")
     p.set_defaults(run=demo)
     p = commands.add_parser(
         "train",

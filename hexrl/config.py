@@ -21,6 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
+from hexrl.envs.physics import available_backends
 from hexrl.envs.task import CONTROLLERS
 
 
@@ -55,7 +56,11 @@ class EnvConfig:
     num_envs: int = 200
     """N, envs stepped together; closed-loop populations are evaluated N at a time."""
     backend: str = "mujoco"
-    """The physics backend's registered name."""
+    """The physics backend's registered name: "mujoco" (C, CPU threads) or "warp" (MuJoCo
+    Warp: GPU worlds; needs the `warp` extra)."""
+    device: str | None = None
+    """The backend's device ("cpu", "cuda", "cuda:1"); None: its own default ("cpu" for
+    "mujoco", "cuda" for "warp")."""
     reset_noise_scale: float | None = None
     """U(-1, 1) times this is added to the joints at reset; None: the paper's (0.1 closed
     loop, 0 open loop)."""
@@ -69,6 +74,7 @@ class EnvConfig:
                 f"got {self.name!r}"
             )
         check_choice("controller", self.controller, CONTROLLERS)
+        check_choice("backend", self.backend, available_backends())
         _at_least("num_envs", self.num_envs, 1)
         _at_least("reset_noise_scale", self.reset_noise_scale, 0)
         _at_least("num_threads", self.num_threads, 1)

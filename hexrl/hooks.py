@@ -304,6 +304,7 @@ class Evaluation(Hook):
             num_envs=self.episodes,
             backend=train_env.backend_name,
             reset_noise_scale=train_env.task.reset_noise_scale,
+            device=train_env.device,
         )
 
     def post_steps(self, trainer: Trainer) -> dict[str, float] | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -56,11 +57,12 @@ def evaluate(
         descriptor_key: where it reports the episode's descriptor.
 
     Returns:
-        The P episodes' results. Callers charge `max_steps` frames per episode, as the paper
-        counts, whether it ended early or not.
+        The P episodes' results, on the CPU wherever the env runs. Callers charge `max_steps`
+        frames per episode, as the paper counts, whether it ended early or not.
     """
+    params = params.to(env.device)
     if _is_fixed_open_loop(env):
-        t = clock(torch.arange(EPISODE_STEPS))  # [T, 1]
+        t = clock(torch.arange(EPISODE_STEPS, device=env.device))  # [T, 1]
         return _run_open_loop(env, mlp(params, t.expand(len(params), *t.shape)))  # [P, T, 18]
     n = env.batch_size[0]
     keys = (max_steps, fitness_key, descriptor_key)
@@ -86,17 +88,20 @@ def evaluate_policy(
 
     Args:
         env: the env; its seed and reset noise decide the N starting states.
-        policy: maps observations `[N, O]` to actions `[N, A]`, e.g. `Algorithm.policy()`.
+        policy: maps observations `[N, O]` to actions `[N, A]`, e.g. `Algorithm.policy()`;
+            a module runs on a copy moved to the env's device.
         fitness_key: where the env reports the episode's score.
         max_steps: the longest episode.
 
     Returns:
-        The N episodes' results.
+        The N episodes' results, on the CPU.
     """
     n = env.batch_size[0]
+    if isinstance(policy, torch.nn.Module) and env.device != torch.device("cpu"):
+        policy = copy.deepcopy(policy).to(env.device)
     if _is_fixed_open_loop(env):
         with torch.no_grad():
-            action = policy(clock(torch.arange(EPISODE_STEPS)))  # [T, 18]
+            action = policy(clock(torch.arange(EPISODE_STEPS, device=env.device)))  # [T, 18]
         one = _run_open_loop(env, action[None])
         return Evaluation(*(x.expand(n, *x.shape[1:]) for x in one))
     return _rollout(env, policy, n, (max_steps, fitness_key, "descriptor"))
@@ -111,7 +116,7 @@ def _is_fixed_open_loop(env: EnvBase) -> bool:
 
 
 def _run_open_loop(env: HexapodEnv, action: torch.Tensor) -> Evaluation:
-    out = env.run_open_loop(action)
+    out = env.run_open_loop(action).cpu()
     return Evaluation(out["distance"], out["descriptor"], out["diverged"])
 
 
@@ -125,7 +130,7 @@ def _rollout(
     max_steps, fitness_key, descriptor_key = keys
     module = TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
     with torch.no_grad():
-        td = env.rollout(max_steps, module, break_when_any_done=False)["next"]
+        td = env.rollout(max_steps, module, break_when_any_done=False)["next"].cpu()
     # An env that ended early (diverged) restarts and keeps going: its episode is the one up
     # to its first done, or the whole rollout if it never ended.
     done = td["done"][:p, :, 0]  # [p, T]

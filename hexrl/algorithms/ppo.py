@@ -180,12 +180,15 @@ class PPO(Algorithm):
             transforms.append(NormalizeObservation((observation_dim,)))
         if normalize_rewards:
             transforms.append(ScaleReward(num_envs, gamma=gamma))
-        self.train_env = TransformedEnv(env, Compose(*transforms), auto_unwrap=False)
+        device = env.device if env.device is not None else torch.device("cpu")
+        self.train_env = TransformedEnv(env, Compose(*transforms).to(device), auto_unwrap=False)
         """The env PPO collects from: `env` plus episode returns and the normalisations."""
 
         self.mean = _network([observation_dim, *self.hidden, action_dim])
         self.value = _network([observation_dim, *self.hidden, 1])
         self.scale = AddStateIndependentNormalScale(action_dim, init_value=self.log_std_init)
+        for module in (self.mean, self.value, self.scale):
+            module.to(device)  # the env's: collection and updates stay on one device
         self.actor = ProbabilisticActor(
             TensorDictModule(
                 nn.Sequential(self.mean, self.scale), ["observation"], ["loc", "scale"]
@@ -219,7 +222,7 @@ class PPO(Algorithm):
             self._params, lr=self.learning_rate, eps=adam_eps, fused=True
         )
         self.buffer = ReplayBuffer(
-            storage=LazyTensorStorage(frames_per_batch),
+            storage=LazyTensorStorage(frames_per_batch, device=device),
             sampler=SamplerWithoutReplacement(),
             batch_size=frames_per_batch // num_minibatches,
         )
@@ -250,7 +253,11 @@ class PPO(Algorithm):
             linears = net[::2]
             for k, linear in enumerate(linears):
                 gain = head_gain if k == len(linears) - 1 else math.sqrt(2)
-                nn.init.orthogonal_(linear.weight, gain, generator=generator)
+                # Drawn on the CPU (the generator's device), then copied to the weights'.
+                weight = torch.empty(linear.weight.shape)
+                nn.init.orthogonal_(weight, gain, generator=generator)
+                with torch.no_grad():
+                    linear.weight.copy_(weight)
                 nn.init.zeros_(linear.bias)
         with torch.no_grad():
             self.scale.state_independent_scale.fill_(self.log_std_init)
@@ -325,12 +332,13 @@ class PPO(Algorithm):
         return float(log_std.sum() + 0.5 * len(log_std) * (1 + math.log(2 * math.pi)))
 
     def policy(self) -> nn.Module:
-        params = nn.utils.parameters_to_vector(self.mean.parameters()).detach()
+        params = nn.utils.parameters_to_vector(self.mean.parameters()).detach().cpu()
         mean = self.mlp.module(params)
         norm = self._observation_norm()
         if norm is None:
             return mean
-        return NormalizedPolicy(mean, norm.stats.mean, norm.stats.var, norm.clip).eval()
+        stats = norm.stats
+        return NormalizedPolicy(mean, stats.mean.cpu(), stats.var.cpu(), norm.clip).eval()
 
     def _observation_norm(self) -> NormalizeObservation | None:
         for transform in self.train_env.transform:

@@ -4,7 +4,8 @@
 - `make_env(name, **kwargs)`: `"hexapod"` or `"gym:<id>"` for any Gymnasium env via TorchRL.
 - `HexapodGymEnv`: a single Gymnasium env, registered as `"hexrl/Hexapod-v0"`.
 - `PhysicsBackend`, `make_backend`, `register_backend`, `available_backends`: the backend
-  interface; `"mujoco"` (`MujocoBackend`) is built in.
+  interface; `"mujoco"` (`MujocoBackend`, MuJoCo's C engine) and `"warp"` (`WarpBackend`,
+  MuJoCo Warp on a GPU, or the CPU for tests; needs the `warp` extra) are built in.
 """
 
 from hexrl.envs.gymnasium_env import HexapodGymEnv
@@ -19,7 +20,15 @@ from hexrl.envs.physics import (
     make_backend,
     register_backend,
 )
-from hexrl.envs.task import CONTROLLERS, EPISODE_STEPS, HexapodTask, action_to_target, clock
+from hexrl.envs.task import (
+    CONTROLLERS,
+    EPISODE_STEPS,
+    HexapodTask,
+    action_to_target,
+    clock,
+    random_gaits,
+)
+from hexrl.envs.warp_backend import WarpBackend
 
 __all__ = [
     "CONTROLLERS",
@@ -31,10 +40,12 @@ __all__ = [
     "MujocoBackend",
     "PhysicsBackend",
     "Trajectory",
+    "WarpBackend",
     "action_to_target",
     "available_backends",
     "clock",
     "make_backend",
     "make_env",
+    "random_gaits",
     "register_backend",
 ]

@@ -43,7 +43,9 @@ class HexapodGymEnv(gymnasium.Env):
         backend: str = "mujoco",
     ) -> None:
         obs_dim = observation_dim(controller)
-        physics = make_backend(backend, num_envs=1, num_threads=1)
+        # One env: one thread where the backend has a pool, and numpy's device.
+        threads = {"num_threads": 1} if backend == "mujoco" else {}
+        physics = make_backend(backend, num_envs=1, device="cpu", **threads)
         self.task = HexapodTask(physics, controller, reset_noise_scale=reset_noise_scale)
         # Joint angles stay within their soft ±pi/2 limits, well inside ±pi.
         low, high = (0.0, 1.0) if controller == "open_loop" else (-np.pi, np.pi)

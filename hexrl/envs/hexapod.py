@@ -28,7 +28,8 @@ class HexapodEnv(EnvBase):
             reset; default 0.1 closed loop, 0 open loop (the paper's).
         num_threads: threads of the backend; default all cores this process may use.
         seed: seeds the reset noise; env i's episodes depend only on the seed and on i.
-        device: the backend's device; "cpu" for "mujoco".
+        device: the backend's device; default the backend's own ("cpu" for "mujoco", "cuda"
+            for "warp", which also runs on "cpu").
 
     Keys (shapes for the batch `[N]`; all but `action` are written by `reset` and `step`):
         action: `[N, 18]` float32 joint commands in radians, clipped to [-1, 1].
@@ -67,11 +68,12 @@ class HexapodEnv(EnvBase):
         reset_noise_scale: float | None = None,
         num_threads: int | None = None,
         seed: int | None = None,
-        device: str | torch.device = "cpu",
+        device: str | torch.device | None = None,
     ) -> None:
         check_positive_int("num_envs", num_envs)
         obs_dim = observation_dim(controller)
-        physics = make_backend(backend, num_envs=num_envs, num_threads=num_threads, device=device)
+        where = {} if device is None else {"device": device}
+        physics = make_backend(backend, num_envs=num_envs, num_threads=num_threads, **where)
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
         self.controller = controller
         self.backend_name = backend
@@ -134,7 +136,15 @@ class HexapodEnv(EnvBase):
         action = tensordict.get("action", None)
         if action is None:
             raise KeyError("the input tensordict has no 'action' entry")
-        check_tensor("action", action, (*self.batch_size, NUM_JOINTS), self.device)
+        # On a GPU the finiteness check would wait for the device every step; a NaN action
+        # there makes the physics diverge instead, which ends the episode (`terminated`).
+        check_tensor(
+            "action",
+            action,
+            (*self.batch_size, NUM_JOINTS),
+            self.device,
+            finite=self.device.type == "cpu",
+        )
         t = self.task.step(action)
         return self._output(t.contact, t.diverged, t.diverged, t.truncated, t.reward)
 

@@ -43,8 +43,8 @@ class Trajectory:
     exactly as stepping the same controls one at a time leaves them.
 
     Attributes:
-        qpos: `[B, T + 1, 25]` float64, index 0 the initial state.
-        qvel: `[B, 24]` float64 at the end (of the last finite state).
+        qpos: `[B, T + 1, 25]` in the backend's `dtype`, index 0 the initial state.
+        qvel: `[B, 24]` in the backend's `dtype`, at the end (of the last finite state).
         contact: `[B, T, 6]` bool, per leg, from the last physics substep of each control step.
         diverged: `[B, T]` bool, True at the control step where an episode's physics diverged
             (at most once per episode).
@@ -59,11 +59,16 @@ class Trajectory:
 class PhysicsBackend(abc.ABC):
     """Steps N independent hexapods, one control period at a time or whole episodes at once.
 
-    Subclasses set `num_envs`, `device` and `num_substeps` and implement the abstract methods.
+    Subclasses set `num_envs`, `device`, `dtype` and `num_substeps` and implement the abstract
+    methods. The state they report is in `dtype`; the task sends float64 inputs, which a
+    float32 backend rounds.
     """
 
     num_envs: int
     device: torch.device
+    dtype: torch.dtype = torch.float64
+    """The state's floating-point dtype: float64 for "mujoco", float32 for "warp" (MuJoCo
+    Warp's precision)."""
     num_substeps: int
     """Physics steps per 15 ms control step."""
 
@@ -97,12 +102,12 @@ class PhysicsBackend(abc.ABC):
     @property
     @abc.abstractmethod
     def qpos(self) -> torch.Tensor:
-        """`[N, 25]` float64 generalized positions after the last step or reset."""
+        """`[N, 25]` `dtype` generalized positions after the last step or reset."""
 
     @property
     @abc.abstractmethod
     def qvel(self) -> torch.Tensor:
-        """`[N, 24]` float64 generalized velocities after the last step or reset."""
+        """`[N, 24]` `dtype` generalized velocities after the last step or reset."""
 
     @property
     @abc.abstractmethod

@@ -56,6 +56,21 @@ def clock(steps: torch.Tensor) -> torch.Tensor:
     return ((steps * _CONTROL_MS) % _PERIOD_MS).to(torch.float32).div(_PERIOD_MS).unsqueeze(-1)
 
 
+def random_gaits(num: int, seed: int) -> torch.Tensor:
+    """Random periodic open-loop actions: per joint, an offset plus a 1 s sine.
+
+    For demos, tests and benchmarks that need varied walking without a trained policy.
+
+    Returns:
+        `[num, 333, 18]` float32 actions (the env clips them to [-1, 1]).
+    """
+    g = torch.Generator().manual_seed(seed)
+    t = torch.arange(EPISODE_STEPS) * (_CONTROL_MS / _PERIOD_MS)
+    amplitude, phase = torch.rand(num, 1, 18, generator=g), torch.rand(num, 1, 18, generator=g)
+    offset = torch.rand(num, 1, 18, generator=g) * 0.6 - 0.3
+    return offset + amplitude * torch.sin(2 * torch.pi * (t[None, :, None] + phase))
+
+
 def observation_dim(controller: str) -> int:
     """O, the observation size: 1 for open loop, 18 for closed loop."""
     check_choice("controller", controller, CONTROLLERS)
@@ -166,14 +181,14 @@ class HexapodTask:
         self.backend.reset(mask, noise[:, :NUM_JOINTS], noise[:, NUM_JOINTS:])
         self.steps.masked_fill_(mask, 0)
         self.contact_count.masked_fill_(mask[:, None], 0)
-        x = self.backend.qpos[:, 0]
+        x = self.backend.qpos[:, 0].to(torch.float64)
         self._x_start = torch.where(mask, x, self._x_start)
         self._x = torch.where(mask, x, self._x)
 
     def step(self, action: torch.Tensor) -> Transition:
         """Applies `[N, 18]` actions (trusted: the envs check them) for one control step."""
         diverged = self.backend.step(action_to_target(action))
-        x = self.backend.qpos[:, 0].clone()
+        x = self.backend.qpos[:, 0].to(torch.float64, copy=True)
         reward = (x - self._x).to(torch.float32)
         self._x = x
         self.steps += 1
@@ -211,11 +226,12 @@ class HexapodTask:
         diverged = traj.diverged.any(1)
         num_steps = torch.where(diverged, traj.diverged.to(torch.int64).argmax(1) + 1, steps)
         descriptor = traj.contact.sum(1).to(torch.float32) / num_steps.to(torch.float32)[:, None]
+        qpos, qvel = traj.qpos.to(torch.float64), traj.qvel.to(torch.float64)
         return TensorDict(
-            distance=(traj.qpos[:, -1, 0] - traj.qpos[:, 0, 0]).to(torch.float32),
+            distance=(qpos[:, -1, 0] - qpos[:, 0, 0]).to(torch.float32),
             descriptor=descriptor,
             diverged=diverged,
-            qpos=traj.qpos[:, -1],
-            qvel=traj.qvel,
+            qpos=qpos[:, -1],
+            qvel=qvel,
             batch_size=[batch],
         )
