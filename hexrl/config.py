@@ -65,7 +65,8 @@ class EnvConfig:
     """U(-1, 1) times this is added to the joints at reset; None: the paper's (0.1 closed
     loop, 0 open loop)."""
     num_threads: int | None = None
-    """Physics threads; None: every core this process may use."""
+    """Physics threads of the "mujoco" backend; None: every core this process may use
+    (and the only value "warp" takes)."""
 
     def __post_init__(self) -> None:
         if self.name != "hexapod" and not (self.name.startswith("gym:") and len(self.name) > 4):
@@ -78,6 +79,13 @@ class EnvConfig:
         _at_least("num_envs", self.num_envs, 1)
         _at_least("reset_noise_scale", self.reset_noise_scale, 0)
         _at_least("num_threads", self.num_threads, 1)
+        if self.backend == "warp" and self.num_threads is not None:
+            raise ValueError(
+                f"num_threads is for backend 'mujoco'; backend 'warp' takes none, "
+                f"got {self.num_threads}"
+            )
+        if self.device is not None and self.device.split(":")[0] not in ("cpu", "cuda"):
+            raise ValueError(f"device must be 'cpu', 'cuda' or 'cuda:K', got {self.device!r}")
 
 
 @dataclass

@@ -55,6 +55,12 @@ def test_the_ppo_configs_carry_the_papers_selection_and_env_is_an_override():
     assert gym.env.name == "gym:HalfCheetah-v5" and gym.algorithm == a
 
 
+def test_one_key_moves_a_config_to_the_warp_backend():
+    config = load_config(OPEN_LOOP, ["env.backend=warp", "env.device=cuda:1"])
+    assert (config.env.backend, config.env.device) == ("warp", "cuda:1")
+    assert load_config(OPEN_LOOP).env.device is None  # the backend's own default
+
+
 def test_overrides_apply_and_floats_like_2e7_become_ints():
     config = load_config(OPEN_LOOP, ["seed=3", "total_frames=2e7", "algorithm.hidden=[3,3]"])
     assert config.seed == 3 and config.total_frames == 20_000_000
@@ -102,6 +108,12 @@ def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
             ["env=gym:HalfCheetah-v5"],
             r"env.name 'gym:HalfCheetah-v5' needs algorithm.name 'ppo': random_search evolves",
         ),
+        (["env.backend=wrap"], r"env.backend must be one of \['mujoco', 'warp'\].* 'warp'\?"),
+        (
+            ["env.backend=warp", "env.num_threads=2"],
+            r"env.num_threads is for backend 'mujoco'; backend 'warp' takes none, got 2",
+        ),
+        (["env.device=gpu"], r"env.device must be 'cpu', 'cuda' or 'cuda:K', got 'gpu'"),
     ],
 )
 def test_bad_overrides_name_the_key(overrides, message):

@@ -26,7 +26,8 @@ class HexapodEnv(EnvBase):
         backend: the physics backend's registered name; see `hexrl.envs.available_backends`.
         reset_noise_scale: U(-1, 1) times this is added to the joint angles and velocities at
             reset; default 0.1 closed loop, 0 open loop (the paper's).
-        num_threads: threads of the backend; default all cores this process may use.
+        num_threads: threads of the "mujoco" backend's pool; default all cores this process
+            may use ("warp" takes none).
         seed: seeds the reset noise; env i's episodes depend only on the seed and on i.
         device: the backend's device; default the backend's own ("cpu" for "mujoco", "cuda"
             for "warp", which also runs on "cpu").

@@ -12,6 +12,7 @@ that the TorchRL env and the Gymnasium env share one definition of the task.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -27,7 +28,13 @@ EPISODE_STEPS = 333
 DEFAULT_RESET_NOISE = {"open_loop": 0.0, "closed_loop": 0.1}
 """The paper's reset noise scale per controller (ppo_cpp `--rn`, hexapod-facts §3)."""
 _CONTROL_MS, _PERIOD_MS = 15, 1000
-_TARGET_SIGN = torch.tensor([-1.0, 1.0, -1.0] * NUM_LEGS, dtype=torch.float64)
+_SIGNS = [-1.0, 1.0, -1.0] * NUM_LEGS
+
+
+@functools.cache
+def _target_sign(device: torch.device) -> torch.Tensor:
+    # One copy per device: copying it to a GPU every step would wait on the host each time.
+    return torch.tensor(_SIGNS, dtype=torch.float64, device=device)
 
 
 def action_to_target(action: torch.Tensor) -> torch.Tensor:
@@ -39,7 +46,7 @@ def action_to_target(action: torch.Tensor) -> torch.Tensor:
     Returns:
         `[..., 18]` float64 joint targets in radians.
     """
-    return action.to(torch.float64).clamp(-1.0, 1.0) * _TARGET_SIGN.to(action.device)
+    return action.to(torch.float64).clamp(-1.0, 1.0) * _target_sign(action.device)
 
 
 def clock(steps: torch.Tensor) -> torch.Tensor:
@@ -226,12 +233,12 @@ class HexapodTask:
         diverged = traj.diverged.any(1)
         num_steps = torch.where(diverged, traj.diverged.to(torch.int64).argmax(1) + 1, steps)
         descriptor = traj.contact.sum(1).to(torch.float32) / num_steps.to(torch.float32)[:, None]
-        qpos, qvel = traj.qpos.to(torch.float64), traj.qvel.to(torch.float64)
+        last, first = traj.qpos[:, -1].to(torch.float64), traj.qpos[:, 0].to(torch.float64)
         return TensorDict(
-            distance=(qpos[:, -1, 0] - qpos[:, 0, 0]).to(torch.float32),
+            distance=(last[:, 0] - first[:, 0]).to(torch.float32),
             descriptor=descriptor,
             diverged=diverged,
-            qpos=qpos[:, -1],
-            qvel=qvel,
+            qpos=last,
+            qvel=traj.qvel.to(torch.float64),
             batch_size=[batch],
         )
