@@ -7,9 +7,9 @@ step on the GPU never copies the state to the host. On CUDA the physics substeps
 step are captured once in a CUDA graph and replayed on torch's current stream, so torch's and
 Warp's work stay in stream order without a host synchronisation.
 
-MuJoCo Warp computes in float32 where the C engine uses float64, and its collision code is its
-own, so its trajectories follow the `"mujoco"` backend's closely only until contacts amplify
-the difference; `tests/envs/test_warp_backend.py` and `benchmarks/warp.py` measure how far.
+MuJoCo Warp computes in float32 where the C engine uses float64, so its trajectories follow the
+`"mujoco"` backend's to float32 rounding until a contact event splits them (legged contact is
+chaotic); `tests/envs/test_warp_backend.py` and `benchmarks/warp.py` measure how far.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class _Worlds:
         self.time, self.ctrl = wp.to_torch(d.time), wp.to_torch(d.ctrl)
         self.sensordata, self.overflow = wp.to_torch(d.sensordata), wp.to_torch(d.overflow)
         self._before = (self.qpos.clone(), self.qvel.clone(), self.time.clone())
-        self._graph = None
+        self._graph = self._warp_stream = None
         if backend.device.type == "cuda" and backend.use_graph:
             self._graph = self._capture()
 
@@ -102,9 +102,14 @@ class _Worlds:
         return capture.graph
 
     def _stream(self):
+        """Warp's work goes on torch's current stream: both stay in order, with no waiting."""
         if self.backend.device.type != "cuda":
             return contextlib.nullcontext()
-        return wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.backend.device)))
+        current = torch.cuda.current_stream(self.backend.device)
+        # Kept while torch's stream stays the same: wrapping a stream registers it with Warp.
+        if self._warp_stream is None or self._warp_stream.cuda_stream != current.cuda_stream:
+            self._warp_stream = wp.stream_from_torch(current)
+        return wp.ScopedStream(self._warp_stream)
 
     def set(self, rows: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Puts the worlds where `rows` (`[W]` bool) is set in the given state, at time 0."""
