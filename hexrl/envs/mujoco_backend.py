@@ -18,13 +18,12 @@ import torch
 
 from hexrl._checks import check_positive_int
 from hexrl.envs.physics import (
-    CONTROL_DT,
-    HEXAPOD_XML,
     JOINT_QPOS,
     JOINT_QVEL,
     NUM_LEGS,
     PhysicsBackend,
     Trajectory,
+    load_model,
     register_backend,
 )
 
@@ -71,15 +70,8 @@ class MujocoBackend(PhysicsBackend):
         self.device = torch.device(device)
         if self.device.type != "cpu":
             raise ValueError(f"device must be 'cpu' for backend 'mujoco', got {device!r}")
-        self.model = mujoco.MjModel.from_xml_path(str(model_path or HEXAPOD_XML))
-        substeps = CONTROL_DT / self.model.opt.timestep
-        if abs(substeps - round(substeps)) > 1e-9:
-            raise ValueError(
-                f"the model's timestep {self.model.opt.timestep} s must divide the "
-                f"{CONTROL_DT} s control period"
-            )
+        self.model, self.num_substeps = load_model(model_path)
         self.num_envs = num_envs
-        self.num_substeps = round(substeps)
         self.num_threads = num_threads or available_cores()
         self._datas = [mujoco.MjData(self.model) for _ in range(self.num_threads)]
         # nthread=0 runs on the calling thread, which is what one thread means.

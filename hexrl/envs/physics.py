@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import torch
 
 from hexrl._checks import check_choice
@@ -147,6 +148,22 @@ class PhysicsBackend(abc.ABC):
 
     def close(self) -> None:  # noqa: B027 (optional hook: most backends have nothing to free)
         """Frees threads or device memory; the backend can't be used afterwards."""
+
+
+def load_model(model_path: str | Path | None = None) -> tuple[mujoco.MjModel, int]:
+    """The MJCF model (default: `HEXAPOD_XML`) and its physics steps per control step.
+
+    Raises:
+        ValueError: the model's timestep does not divide the 15 ms control period.
+    """
+    model = mujoco.MjModel.from_xml_path(str(model_path or HEXAPOD_XML))
+    substeps = CONTROL_DT / model.opt.timestep
+    if abs(substeps - round(substeps)) > 1e-9:
+        raise ValueError(
+            f"the model's timestep {model.opt.timestep} s must divide the {CONTROL_DT} s "
+            "control period"
+        )
+    return model, round(substeps)
 
 
 _BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {}

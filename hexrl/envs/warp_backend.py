@@ -22,13 +22,12 @@ import torch
 
 from hexrl._checks import check_positive_int
 from hexrl.envs.physics import (
-    CONTROL_DT,
-    HEXAPOD_XML,
     JOINT_QPOS,
     JOINT_QVEL,
     NUM_LEGS,
     PhysicsBackend,
     Trajectory,
+    load_model,
     register_backend,
 )
 
@@ -231,15 +230,8 @@ class WarpBackend(PhysicsBackend):
         if self.device.type == "cuda" and self.device.index is None:
             self.device = torch.device("cuda", torch.cuda.current_device())
         self.warp_device = wp.device_from_torch(self.device)
-        self.mj_model = mujoco.MjModel.from_xml_path(str(model_path or HEXAPOD_XML))
-        substeps = CONTROL_DT / self.mj_model.opt.timestep
-        if abs(substeps - round(substeps)) > 1e-9:
-            raise ValueError(
-                f"the model's timestep {self.mj_model.opt.timestep} s must divide the "
-                f"{CONTROL_DT} s control period"
-            )
+        self.mj_model, self.num_substeps = load_model(model_path)
         self.num_envs = num_envs
-        self.num_substeps = round(substeps)
         self.nconmax, self.njmax, self.use_graph = nconmax, njmax, use_graph
         # MuJoCo's C engine collides boxes with its box-box routine; MuJoCo Warp uses GJK/EPA
         # unless native CCD is off, and then the same routine. Leg-against-leg contacts are
