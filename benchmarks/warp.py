@@ -128,6 +128,8 @@ def compare(a, b) -> dict[str, float]:
         f"torso gap at {s / 66.6:.1f} s (median, mm)": 1e3 * float(gap[:, s].median())
         for s in (67, 167, 333)
     }
+    out["torso gap at 5.0 s (90th pct, mm)"] = 1e3 * float(gap[:, -1].quantile(0.9))
+    out["episodes within 1 mm for all 5 s (%)"] = 100 * float((gap.amax(1) < 1e-3).double().mean())
     out["distance Pearson"] = float(stats.pearsonr(*dist)[0])
     out["distance Spearman"] = float(stats.spearmanr(*dist)[0])
     out["distance gap median (cm)"] = 100 * float(np.median(d))
