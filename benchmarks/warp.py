@@ -91,7 +91,7 @@ def speed(device: torch.device, worlds: list[int], steps: int, repeats: int) -> 
 
         def env_step(a_t, td=td, env=env):
             td["action"] = a_t
-            env._step(td)
+            env.step(td)  # TorchRL's step: the env's checks and its TensorDict plumbing
 
         rates["env"] = n / seconds_per_step(env_step, a, env.device, repeats)
         env.close()
