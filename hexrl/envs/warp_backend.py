@@ -87,14 +87,13 @@ class _Worlds:
             self._graph = self._capture()
 
     def _capture(self):
-        """Records `num_substeps` physics steps as one CUDA graph (after compiling them)."""
+        """Records one physics step as a CUDA graph (after compiling its kernels)."""
         saved = [x.clone() for x in (self.qpos, self.qvel, self.time)]
         with wp.ScopedDevice(self.backend.warp_device):
             mjw.step(self.backend.model, self.data)  # compiles and loads every kernel first
             wp.synchronize_device()
             with wp.ScopedCapture() as capture:
-                for _ in range(self.backend.num_substeps):
-                    mjw.step(self.backend.model, self.data)
+                mjw.step(self.backend.model, self.data)
             wp.synchronize_device()
         for x, value in zip((self.qpos, self.qvel, self.time), saved, strict=True):
             x.copy_(value)
@@ -143,21 +142,32 @@ class _Worlds:
         with self._stream():
             # MuJoCo Warp steps a bad control as if it were a number; the C engine refuses it.
             bad = self._bad(self.ctrl)
-            if self._graph is not None:
-                wp.capture_launch(self._graph)
-                bad |= self._bad()
-            else:
-                with wp.ScopedDevice(self.backend.warp_device):
-                    for _ in range(self.backend.num_substeps):
+            self.ctrl.masked_fill_(bad[:, None], 0.0)
+            for _ in range(self.backend.num_substeps):
+                self._park(bad)
+                if self._graph is not None:
+                    wp.capture_launch(self._graph)
+                else:
+                    with wp.ScopedDevice(self.backend.warp_device):
                         mjw.step(self.backend.model, self.data)
-                        bad |= self._bad()
-        # An overflowed contact or constraint buffer means dropped contacts: wrong physics.
+                bad |= self._bad()
+        # A world whose contact rows overflowed has lost contacts: wrong physics. The contact
+        # buffers are shared, so their overflow flags every world.
         bad |= self.overflow != 0
         hold = bad if frozen is None else bad | frozen
         # Unconditionally: testing `hold.any()` first would wait for the GPU every step.
         for saved, x in zip(self._before, (self.qpos, self.qvel, self.time), strict=True):
             x.copy_(torch.where(hold.view(-1, *[1] * (x.dim() - 1)), saved, x))
         return bad
+
+    def _park(self, rows: torch.Tensor) -> None:
+        """Puts the worlds where `rows` is set at rest in the model's pose for the rest of the
+        step (their state comes back at its end). MuJoCo Warp collides all worlds through
+        shared contact buffers, and the geoms of a NaN world overlap everything: left as it
+        is, one such world overflows the buffers and takes contacts from the others."""
+        m = rows[:, None]
+        self.qpos.copy_(torch.where(m, self.backend._qpos0, self.qpos))
+        self.qvel.masked_fill_(m, 0.0)
 
     def contact(self, hold: torch.Tensor) -> torch.Tensor:
         """`[W, 6]` bool per-leg contact flags of the last substep, False where `hold`."""
@@ -177,11 +187,14 @@ class WarpBackend(PhysicsBackend):
         model_path: the MJCF file; default: the package's `hexapod.xml`.
         num_threads: must be None (Warp schedules its own threads); accepted so that
             `HexapodEnv` builds every backend alike.
-        nconmax: contacts allocated per world. In 100 episodes of random open-loop MLPs with
-            weights in [-5, 5] (MAP-Elites' start) the C engine saw at most 26.
+        nconmax: contacts allocated per world, in one pool of `nconmax * N` that all worlds
+            share. In 100 episodes of random open-loop MLPs with weights in [-5, 5]
+            (MAP-Elites' start) the C engine saw at most 26 in one world.
         njmax: constraint rows allocated per world (at most 104 seen there: 4 per contact
-            with the pyramidal cone, plus joint limits). A world that overflows either buffer
-            has lost contacts, so it counts as diverged.
+            with the pyramidal cone, plus joint limits). A world whose rows overflow has lost
+            contacts, so it counts as diverged; an overflow of the shared contact pool flags
+            every world. A world that goes bad mid-step is parked at rest for the step's
+            remaining substeps, so that its NaN geoms do not fill the shared pool.
         deterministic: MuJoCo Warp's run-to-run determinism on the GPU (sorted contacts,
             canonical constraint rows, ordered atomics); the CPU is deterministic anyway.
         use_graph: on CUDA, replay the control step's substeps as one CUDA graph.

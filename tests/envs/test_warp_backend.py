@@ -86,6 +86,21 @@ def test_a_bad_target_diverges_only_its_world_which_keeps_its_state():
     assert not torch.equal(backend.qpos[0], before[0])
 
 
+def test_a_huge_velocity_diverges_as_in_the_c_engine_and_the_state_is_views_of_warp_arrays():
+    backend = WarpBackend(3, device="cpu")
+    data = backend._worlds.data
+    # Zero-copy: the tensors the task reads are Warp's own memory, before and after a step.
+    for _ in range(2):
+        assert backend.qpos.data_ptr() == data.qpos.ptr
+        assert backend.qvel.data_ptr() == data.qvel.ptr
+        backend.step(zeros(3))
+    state = backend.state_dict()
+    state["qvel"][2, 10] = 2e10  # beyond mjMAXVAL, where the C engine warns
+    backend.load_state_dict(state)
+    assert backend.step(zeros(3)).tolist() == [False, False, True]
+    assert backend.qvel[2, 10] == 2e10  # kept from before the step
+
+
 def test_an_overflowing_contact_buffer_counts_as_a_divergence():
     # Landing, every world gets 6 foot contacts; room for 2 per world overflows.
     backend = WarpBackend(2, device="cpu", nconmax=2)
