@@ -3,9 +3,10 @@
 MuJoCo Warp (`mujoco_warp`) runs MuJoCo's pipeline as Warp kernels, one thread per world, on an
 NVIDIA GPU or (slowly, as a correctness check) on the CPU. Its state lives in Warp arrays; the
 backend hands them to the task as torch views of the same memory (`warp.to_torch`), so a control
-step on the GPU never copies the state to the host. On CUDA the physics substeps of a control
-step are captured once in a CUDA graph and replayed on torch's current stream, so torch's and
-Warp's work stay in stream order without a host synchronisation.
+step on the GPU never copies the state to the host. On CUDA a physics step is captured once as
+a CUDA graph and replayed on torch's current stream (three per control step, with torch's
+divergence check between them), so torch's and Warp's work stay in stream order without a host
+synchronisation.
 
 MuJoCo Warp computes in float32 where the C engine uses float64, so its trajectories follow the
 `"mujoco"` backend's to float32 rounding until a contact event splits them (legged contact is
@@ -197,7 +198,7 @@ class WarpBackend(PhysicsBackend):
             remaining substeps, so that its NaN geoms do not fill the shared pool.
         deterministic: MuJoCo Warp's run-to-run determinism on the GPU (sorted contacts,
             canonical constraint rows, ordered atomics); the CPU is deterministic anyway.
-        use_graph: on CUDA, replay the control step's substeps as one CUDA graph.
+        use_graph: on CUDA, replay each physics step as a captured CUDA graph.
 
     Raises:
         ImportError: mujoco-warp is not installed.
