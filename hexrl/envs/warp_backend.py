@@ -126,8 +126,8 @@ class _Worlds:
         return bad
 
     def step(self, target: torch.Tensor, frozen: torch.Tensor | None = None) -> torch.Tensor:
-        """One control period of every world; worlds that went bad (or are `frozen`) get their
-        state from before the step back.
+        """One control period of every world; worlds that went bad (or are `frozen`, which sit
+        parked meanwhile) get their state from before the step back.
 
         Args:
             target: `[W, 18]` joint targets in radians, any float dtype.
@@ -145,7 +145,7 @@ class _Worlds:
             bad = self._bad(self.ctrl)
             self.ctrl.masked_fill_(bad[:, None], 0.0)
             for _ in range(self.backend.num_substeps):
-                self._park(bad)
+                self._park(bad if frozen is None else bad | frozen)
                 if self._graph is not None:
                     wp.capture_launch(self._graph)
                 else:

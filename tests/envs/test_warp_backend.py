@@ -86,6 +86,17 @@ def test_a_bad_target_diverges_only_its_world_which_keeps_its_state():
     assert not torch.equal(backend.qpos[0], before[0])
 
 
+def test_a_diverged_episode_stays_frozen_and_leaves_the_others_alone():
+    target = action_to_target(random_gaits(2, seed=5)[:, :30])
+    target[1, 20:] = float("nan")  # from step 20 on: the physics refuses it
+    backend = WarpBackend(1, device="cpu")
+    traj = backend.run_episodes(target, zeros(2), zeros(2))
+    assert traj.diverged[1].nonzero().flatten().tolist() == [20] and not traj.diverged[0].any()
+    assert (traj.qpos[1, 21:] == traj.qpos[1, 20]).all() and not traj.contact[1, 20:].any()
+    alone = backend.run_episodes(target[:1], zeros(1), zeros(1))
+    assert torch.equal(alone.qpos[0], traj.qpos[0])
+
+
 def test_a_huge_velocity_diverges_as_in_the_c_engine_and_the_state_is_views_of_warp_arrays():
     backend = WarpBackend(3, device="cpu")
     data = backend._worlds.data
