@@ -73,8 +73,9 @@ def random_gaits(num: int, seed: int) -> torch.Tensor:
     """
     g = torch.Generator().manual_seed(seed)
     t = torch.arange(EPISODE_STEPS) * (_CONTROL_MS / _PERIOD_MS)
-    amplitude, phase = torch.rand(num, 1, 18, generator=g), torch.rand(num, 1, 18, generator=g)
-    offset = torch.rand(num, 1, 18, generator=g) * 0.6 - 0.3
+    shape = (num, 1, NUM_JOINTS)
+    amplitude, phase = torch.rand(shape, generator=g), torch.rand(shape, generator=g)
+    offset = torch.rand(shape, generator=g) * 0.6 - 0.3
     return offset + amplitude * torch.sin(2 * torch.pi * (t[None, :, None] + phase))
 
 
