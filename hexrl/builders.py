@@ -128,6 +128,8 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
         hooks.append(hk.TensorBoard(image_every=config.log.image_every))
     if config.log.metrics_file:
         hooks.append(hk.MetricsFile())
+    if config.log.elites_every is not None:
+        hooks.append(hk.EliteLog(config.log.elites_every))
     if config.log.progress:
         hooks.append(hk.Progress(_progress_metric(config)))
     s = config.early_stop

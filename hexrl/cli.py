@@ -235,6 +235,53 @@ def info(args: argparse.Namespace) -> int:
     return 0
 
 
+def study(args: argparse.Namespace) -> int:
+    """Runs (or continues) a study, or prints its plan with --dry-run."""
+    import os
+
+    from hexrl.study import load_spec, run_study
+
+    spec = load_spec(args.spec, args.overrides)
+    if args.dry_run:
+        from hexrl.study.dry_run import format_plan
+
+        print(format_plan(spec, cores=args.cores))
+        return 0
+    address = args.address or os.environ.get("RAY_ADDRESS") or None
+    command = " ".join(["hexrl", "study", args.spec, *args.overrides])
+    study_dir = run_study(spec, address=address, cores=args.cores, command=command)
+    print(f"study done: {study_dir / 'report.md'}")
+    return 0
+
+
+def report(args: argparse.Namespace) -> int:
+    """Rewrites a study's results.csv, stats.json, figures and report.md from its runs."""
+    from hexrl.study.execute import read_study_dir
+    from hexrl.study.report import write_all
+
+    spec, plan = read_study_dir(Path(args.study_dir))
+    write_all(spec, Path(args.study_dir), plan)
+    print(Path(args.study_dir) / "report.md")
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    """Prints the statistics between groups of runs."""
+    from hexrl.study.compare import compare_runs, format_comparison
+
+    result = compare_runs(args.run_dirs, groups=args.group or [], at=args.at, metric=args.metric)
+    print(format_comparison(result))
+    return 0
+
+
+def _frames(text: str) -> int:
+    """`2e6` or `2000000` as an int (argparse's type for frame counts)."""
+    value = float(text)
+    if not value.is_integer() or value < 0:
+        raise argparse.ArgumentTypeError(f"frames must be a whole number >= 0, got {text!r}")
+    return int(value)
+
+
 def _fail(message: str) -> int:
     print(f"hexrl: error: {message}", file=sys.stderr)
     return 2
@@ -279,6 +326,41 @@ def _parser() -> argparse.ArgumentParser:
         "--output", "-o", help="default RUN_DIR/policy.pt, policy.state_dict.pt or archive.png"
     )
     p.set_defaults(run=export)
+    p = commands.add_parser(
+        "study",
+        help="run the paper's study (search, replications, statistics, report) on Ray",
+        description="Run a study spec on a local Ray (default) or a Ray cluster; the same "
+        "command continues a killed study.",
+        epilog="example: hexrl study configs/study/open_loop.yaml budget=laptop seed=1",
+    )
+    p.add_argument("spec", help="a study spec, e.g. configs/study/open_loop.yaml")
+    p.add_argument("overrides", nargs="*", help="key=value overrides, e.g. budget=laptop")
+    p.add_argument(
+        "--dry-run", action="store_true", help="print the plan and its hours, run nothing"
+    )
+    p.add_argument("--address", help="a Ray cluster, e.g. ray://head:10001 (default: RAY_ADDRESS, "
+                   "else a local Ray on this machine)")  # fmt: skip
+    p.add_argument("--cores", type=int, help="the local Ray's CPUs (default: every core)")
+    p.set_defaults(run=study)
+    p = commands.add_parser("report", help="rewrite a study's statistics, figures and report")
+    p.add_argument("study_dir", help="the study's directory")
+    p.set_defaults(run=report)
+    p = commands.add_parser(
+        "compare",
+        help="statistics between groups of runs",
+        epilog="example: hexrl compare runs/map_elites/open_loop/* runs/ppo/open_loop/* --at 2e6",
+    )
+    p.add_argument("run_dirs", nargs="+", help="run directories")
+    p.add_argument("--at", type=_frames, help="the frame to compare at (default: the last "
+                   "frame every run reached)")  # fmt: skip
+    p.add_argument("--metric", help="the logged tag (default: each algorithm's paper metric)")
+    p.add_argument(
+        "--group",
+        action="append",
+        metavar="NAME=GLOB",
+        help="group runs by path pattern instead of by algorithm (repeatable)",
+    )
+    p.set_defaults(run=compare)
     p = commands.add_parser("info", help="versions, physics backends and cores")
     p.set_defaults(run=info)
     return parser
@@ -287,16 +369,17 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexrl` command; returns the exit code."""
     from hexrl.checkpoint import CheckpointError
+    from hexrl.study.execute import StudyError
 
     args = _parser().parse_args(argv)
     # The physics threads take every core; torch's own threads would spin against them.
     torch.set_num_threads(1)
-    for name in ("num_envs", "episodes"):
-        if getattr(args, name, 1) < 1:
+    for name in ("num_envs", "episodes", "cores"):
+        if getattr(args, name, None) is not None and getattr(args, name) < 1:
             return _fail(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     try:
         return args.run(args)
-    except (CheckpointError, ValueError, FileExistsError) as error:
+    except (CheckpointError, ValueError, FileExistsError, StudyError) as error:
         return _fail(str(error))
 
 

@@ -226,9 +226,13 @@ class LogConfig:
     """A progress bar on a terminal."""
     image_every: int | None = None
     """Frames between image logs; None: at the end only."""
+    elites_every: int | None = None
+    """Frames between records of the kept solutions' fitnesses (MAP-Elites' elites) in
+    `RUN_DIR/elites.jsonl`, and one at the end; None: none."""
 
     def __post_init__(self) -> None:
         _at_least("image_every", self.image_every, 1)
+        _at_least("elites_every", self.elites_every, 1)
 
 
 @dataclass
@@ -353,7 +357,7 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> RunConfig:
                 (f"override {item!r}", OmegaConf.to_container(OmegaConf.from_dotlist([dotted])))
             )
         except OmegaConfBaseException as error:
-            raise ConfigError(f"override {item!r}: {_first_line(error)}") from error
+            raise ConfigError(f"override {item!r}: {first_line(error)}") from error
     return _validate(layers)
 
 
@@ -393,9 +397,9 @@ def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
         try:
             merged = OmegaConf.merge(merged, data)
         except ConfigKeyError as error:
-            raise ConfigError(f"{source}: {_unknown_key(error, merged)}") from None
+            raise ConfigError(f"{source}: {unknown_key_message(error, merged)}") from None
         except OmegaConfBaseException as error:
-            raise ConfigError(f"{source}: {error.full_key}: {_first_line(error)}") from None
+            raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
     where = " + ".join(source for source, data in layers if data)
     sections = {}
     for f in dataclasses.fields(RunConfig):
@@ -414,7 +418,7 @@ def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
     return config
 
 
-def _unknown_key(error: ConfigKeyError, merged: DictConfig) -> str:
+def unknown_key_message(error: ConfigKeyError, merged: DictConfig) -> str:
     full_key = str(error.full_key)
     parent, _, key = full_key.rpartition(".")
     node = OmegaConf.select(merged, parent) if parent else merged
@@ -424,7 +428,7 @@ def _unknown_key(error: ConfigKeyError, merged: DictConfig) -> str:
     return f"unknown key {full_key!r}{suggestion} (valid keys here: {valid})"
 
 
-def _first_line(error: Exception) -> str:
+def first_line(error: Exception) -> str:
     return str(error).strip().splitlines()[0]
 
 

@@ -148,23 +148,22 @@ def _flatten(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-class MetricsFile(Hook):
-    """Appends one JSON line per iteration (`frames`, `iteration` and every metric) to
-    `RUN_DIR/metrics.jsonl`; `pandas.read_json(path, lines=True)` loads it.
+class _JsonLines(Hook):
+    """Appends JSON records to a `RUN_DIR` file, one per line, that a resumed run cuts back
+    to its checkpoint's frame.
 
     Written by hand, not with TorchRL's `CSVLogger`, which keeps one file per scalar and can't
     be cut back to a checkpoint: a resumed run drops the lines logged after its checkpoint.
-
-    Args:
-        path: default `RUN_DIR/metrics.jsonl`.
     """
+
+    filename = ""
 
     def __init__(self, path: str | Path | None = None) -> None:
         self.path = path
         self._file = None
 
     def setup(self, trainer: Trainer) -> None:
-        path = _run_path(trainer, "metrics.jsonl", self.path)
+        path = _run_path(trainer, self.filename, self.path)
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.exists():
             self._truncate(path, trainer.frames)
@@ -182,8 +181,7 @@ class MetricsFile(Hook):
                 kept.append(line)
         write_atomic(path, lambda f: f.write("".join(kept).encode()))
 
-    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
-        record = {"frames": trainer.frames, "iteration": trainer.iteration, **metrics}
+    def write(self, record: dict[str, Any]) -> None:
         self._file.write(json.dumps(record) + "\n")
         self._file.flush()
 
@@ -193,6 +191,47 @@ class MetricsFile(Hook):
     def shutdown(self, trainer: Trainer) -> None:
         if self._file is not None:
             self._file.close()
+
+
+class MetricsFile(_JsonLines):
+    """Appends one JSON line per iteration (`frames`, `iteration` and every metric) to
+    `RUN_DIR/metrics.jsonl`; `pandas.read_json(path, lines=True)` loads it. A resumed run
+    drops the lines logged after its checkpoint.
+
+    Args:
+        path: default `RUN_DIR/metrics.jsonl`.
+    """
+
+    filename = "metrics.jsonl"
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        self.write({"frames": trainer.frames, "iteration": trainer.iteration, **metrics})
+
+
+class EliteLog(_JsonLines):
+    """Every `every` frames and at the end, appends the fitnesses of the solutions the
+    algorithm keeps (`Algorithm.elite_fitness()`: MAP-Elites' elites, descending) to
+    `RUN_DIR/elites.jsonl` as `{"frames": F, "fitness": [...]}`; nothing for an algorithm
+    that keeps one policy. A study counts from it how many elites beat PPO's median at each
+    frame, which the newest checkpoints alone can't tell.
+
+    Args:
+        every: frames between records.
+        path: default `RUN_DIR/elites.jsonl`.
+    """
+
+    filename = "elites.jsonl"
+
+    def __init__(self, every: int, path: str | Path | None = None) -> None:
+        super().__init__(path)
+        self.schedule = _Every("every", every)
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
+            return
+        fitness = trainer.algorithm.elite_fitness()
+        if fitness is not None:
+            self.write({"frames": trainer.frames, "fitness": fitness.tolist()})
 
 
 class Progress(Hook):
@@ -373,6 +412,7 @@ class EarlyStop(Hook):
 __all__ = [
     "Checkpoint",
     "EarlyStop",
+    "EliteLog",
     "Evaluation",
     "Hook",
     "MetricsFile",

@@ -20,7 +20,11 @@ CONFIGS = Path(__file__).parents[1] / "configs"
 OPEN_LOOP = CONFIGS / "random_search" / "open_loop.yaml"
 
 
-@pytest.mark.parametrize("path", sorted(CONFIGS.rglob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path",
+    sorted(p for p in CONFIGS.rglob("*.yaml") if p.parent.name != "study"),
+    ids=lambda p: p.stem,
+)
 def test_every_shipped_config_loads(path):
     config = load_config(path)
     assert isinstance(config, RunConfig)

@@ -48,6 +48,11 @@ class Algorithm(abc.ABC):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restores what `state_dict` returned into an algorithm built the same way."""
 
+    def elite_fitness(self) -> torch.Tensor | None:
+        """`[E]` float32 fitnesses of the solutions the algorithm keeps, descending (MAP-Elites:
+        its archive's elites); None for an algorithm that keeps one policy (the default)."""
+        return None
+
     def images(self) -> dict[str, torch.Tensor]:
         """Pictures worth logging now, as `[3, H, W]` float tensors in [0, 1]; none by default."""
         return {}

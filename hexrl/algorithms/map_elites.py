@@ -160,6 +160,9 @@ class MAPElites(Algorithm):
             raise ValueError(f"cell {cell} holds no elite")
         return self.mlp.module(self.archive.params[cell])
 
+    def elite_fitness(self) -> torch.Tensor:
+        return self.archive.fitness[self.archive.filled].sort(descending=True).values
+
     def images(self) -> dict[str, torch.Tensor]:
         return {"archive/picture": archive_image(self.archive)}
 

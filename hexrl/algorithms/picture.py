@@ -55,27 +55,32 @@ def archive_image(archive: GridArchive, cell_pixels: int = 4) -> torch.Tensor:
     return image.permute(2, 0, 1).contiguous()
 
 
-def save_archive_figure(archive: GridArchive, path: str | Path, *, title: str = "") -> Path:
-    """Writes the picture with a colour bar (metres) to a PNG file, atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
+def archive_figure(archive: GridArchive, *, title: str = ""):
+    """The picture with a colour bar (metres), as a matplotlib `Figure`."""
+    from matplotlib.figure import Figure
 
     image = archive_image(archive).permute(1, 2, 0).numpy()
     grid = _grid(archive)
     filled = ~torch.isnan(grid)
     low = float(grid[filled].min()) if filled.any() else 0.0
     high = float(grid[filled].max()) if filled.any() else 1.0
-    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    fig = Figure(figsize=(6.4, 5.6))
+    ax = fig.subplots()
     ax.imshow(image)
     ax.set_xticks([]), ax.set_yticks([])
     ax.set_xlabel("legs 1, 3, 5: outer, middle, inner columns")
     ax.set_ylabel("legs 0, 2, 4: outer, middle, inner rows")
-    mappable = plt.cm.ScalarMappable(plt.Normalize(low, high), cmap="viridis")
+    from matplotlib import cm, colors
+
+    mappable = cm.ScalarMappable(colors.Normalize(low, high), cmap="viridis")
     fig.colorbar(mappable, ax=ax, label="distance (m)")
     ax.set_title(title or f"{archive.num_elites} elites, coverage {archive.coverage:.1%}")
+    return fig
+
+
+def save_archive_figure(archive: GridArchive, path: str | Path, *, title: str = "") -> Path:
+    """Writes `archive_figure` to a PNG file, atomically."""
+    fig = archive_figure(archive, title=title)
     path = Path(path)
     write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"))
-    plt.close(fig)
     return path

@@ -1,0 +1,93 @@
+# The paper's open-loop study (§4.1): PPO and MAP-Elites, each searched over the paper's
+# hyper-parameter space for a short horizon, the best configs by median run again on fresh
+# seeds for a long one; random search as a control (the paper runs none: hexrl adds it).
+# Run:  hexrl study configs/study/open_loop.yaml budget=laptop   (--dry-run prints the plan)
+name: open_loop
+controller: open_loop
+seed: 0
+budget: smoke
+algorithms:
+  map_elites:
+    config: ../map_elites/open_loop.yaml     # the paper's selected settings
+    label: MAP-Elites
+    metrics: {paper: train/best_distance, evaluated: eval/distance}
+    search:
+      algorithm.mutation_rate: {kind: uniform, low: 0.0, high: 0.5}
+      # The 8 open-loop nets the lab's PPO graphs name (hexapod-facts §4): 64-130
+      # parameters, the paper's range; the paper gives the count, not the list.
+      algorithm.hidden:
+        kind: choice
+        values: [[2, 2], [2, 3], [2, 4], [3, 3], [3, 4], [4, 4], [5, 4], [6, 4]]
+      algorithm.bins: {kind: choice, values: [4, 5]}
+  ppo:
+    config: ../ppo/open_loop.yaml
+    label: PPO
+    metrics: {paper: train/distance_mean, evaluated: eval/distance}
+    search:
+      algorithm.learning_rate: {kind: log_uniform, low: 5.0e-5, high: 1.0e-2}
+      algorithm.clip_epsilon: {kind: log_uniform, low: 0.05, high: 0.4}
+      algorithm.entropy_coeff: {kind: log_uniform, low: 1.0e-4, high: 1.0e-2, zero_probability: 0.75}
+      # The paper's text samples the "mini-batch size" from [2, 32] Ki and its table keeps 32
+      # minibatches of a 32 Ki batch; hexrl samples the batch (32 minibatches each) and gives
+      # each env 512 steps of it, so every batch holds whole episodes of every env.
+      algorithm.frames_per_batch: {kind: int_uniform, low: 2, high: 32, unit: 1024, steps_per_env: 512}
+      algorithm.hidden:
+        kind: choice
+        values: [[2, 2], [2, 3], [2, 4], [3, 3], [3, 4], [4, 4], [5, 4], [6, 4]]
+  random_search:
+    config: ../random_search/open_loop.yaml  # a control: the paper has no random search
+    label: random search
+    metrics: {paper: train/best_distance, evaluated: eval/distance}
+claims:
+  - kind: greater
+    text: "Open loop, MAP-Elites walks further than PPO (§4.1: medians of 3 vs 1.5 m)"
+    a: map_elites
+    b: ppo
+    paper_frames: 255_000_000
+    paper_a: 3.0
+    paper_b: 1.5
+    paper_p: 0.00014
+    paper_n: 20
+  - kind: first_above
+    text: "The best-fit individual after the first generation performs above 1.5 m (§4.1)"
+    a: map_elites
+    threshold: 1.5
+  - kind: narrower
+    text: "MAP-Elites is more robust across seeds (abstract)"
+    a: map_elites
+    b: ppo
+    paper_frames: 255_000_000
+budgets:
+  smoke:
+    note: >-
+      The whole pipeline at a test's size: populations of 20, PPO batches of 2 Ki frames with
+      2 epochs, 2 sampled configs per searched algorithm. Numbers mean nothing.
+    search:
+      frames: 20_000
+      configs: {map_elites: 2, ppo: 2, random_search: 1}
+      replications: {map_elites: 2, ppo: 2, random_search: 2}
+    final: {frames: 30_000, select: best, top: 1, replications: 2}
+    log_every: 10_000
+    checkpoint_every: 10_000
+    overrides:
+      map_elites: [algorithm.batch_size=20, env.num_envs=20]
+      random_search: [algorithm.population_size=20, env.num_envs=20]
+      ppo: [algorithm.frames_per_batch=2048, env.num_envs=16, algorithm.num_epochs=2]
+  laptop:
+    note: >-
+      About an hour on 2 cores: the paper's selected configs (its Table 1) with 10 seeds each
+      at 3 M frames per run (the paper: 20 seeds at 255 M, after a search over 370 PPO and
+      220 MAP-Elites configs at 75 M, which does not fit here). PPO runs whole batches of
+      32 Ki frames up to the horizon (2,981,888 frames), the others whole generations of 200.
+    final: {frames: 2_997_000, select: base, replications: 10}
+    log_every: 333_000
+    checkpoint_every: 999_000
+  paper:
+    note: The paper's counts (§4.1). About 1.3 years of this 2-core machine.
+    search:
+      frames: 75_000_000
+      configs: {map_elites: 220, ppo: 370, random_search: 1}
+      replications: {map_elites: 3, ppo: 4, random_search: 3}
+    final: {frames: 255_000_000, select: best, top: 4, replications: 20}
+    log_every: 5_000_000
+    checkpoint_every: 10_000_000

@@ -1,0 +1,428 @@
+"""A study's outputs: `results.csv`, `stats.json`, `figures/` and `report.md`.
+
+`write_all` makes them all from the run directories, so `hexrl report STUDY_DIR` can redo
+them at any time (after a study finished, or on the finished runs of one still going).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+from hexrl.checkpoint import write_atomic
+from hexrl.study import figures
+from hexrl.study.plan import Plan
+from hexrl.study.results import RunRecord, read_study, write_results_csv
+from hexrl.study.spec import Claim, StudySpec
+from hexrl.study.stats import study_stats
+
+ALPHA = 0.05
+
+
+def write_all(spec: StudySpec, study_dir: Path, plan: Plan) -> dict[str, Any]:
+    """Writes results.csv, stats.json, the figures and report.md; returns the statistics."""
+    records = read_study(spec, study_dir, plan)
+    write_results_csv(study_dir / "results.csv", records)
+    stats = study_stats(spec, records, plan.selected)
+    text = json.dumps(stats, indent=1, sort_keys=True)
+    write_atomic(study_dir / "stats.json", lambda f: f.write(text.encode()))
+    labels = {name: spec.label(name) for name in spec.algorithms}
+    out = study_dir / "figures"
+    made: dict[str, str] = {}
+    if "final" in stats["phases"]:
+        figures.save(figures.curves(stats, labels), out / "curves")
+        made["curves"] = "figures/curves.png"
+        fig = figures.elites_above(stats, labels)
+        if fig is not None:
+            figures.save(fig, out / "elites_above")
+            made["elites"] = "figures/elites_above.png"
+        archive = median_archive(spec, stats, records, study_dir)
+        if archive is not None:
+            figures.save(archive, out / "archive")
+            made["archive"] = "figures/archive.png"
+    fig = figures.search_boxes(stats, labels)
+    if fig is not None:
+        figures.save(fig, out / "search")
+        made["search"] = "figures/search.png"
+    report = render(spec, stats, records, made, study_dir)
+    write_atomic(study_dir / "report.md", lambda f: f.write(report.encode()))
+    return stats
+
+
+def median_archive(
+    spec: StudySpec, stats: dict[str, Any], records: list[RunRecord], study_dir: Path
+):
+    """The archive picture of the final phase's median MAP-Elites run (by the paper's metric
+    at the horizon; the lower of the two middle runs for an even n), from its newest
+    checkpoint; None without one."""
+    import torch
+
+    from hexrl.algorithms import GridArchive
+    from hexrl.algorithms.picture import archive_figure
+    from hexrl.checkpoint import load_latest
+
+    entry = stats["phases"]["final"]["algorithms"].get("map_elites")
+    if entry is None or "paper" not in entry["views"]:
+        return None
+    horizon = stats["phases"]["final"]["horizon"]
+    metric = entry["views"]["paper"]["metric"]
+    runs = [
+        r
+        for r in records
+        if r.run.phase == "final"
+        and r.run.algorithm == "map_elites"
+        and r.run.config_id == entry["config_id"]
+        and r.result is not None
+    ]
+    if not runs:
+        return None
+    runs.sort(key=lambda r: (r.value_at(metric, horizon), r.run.seed))
+    median = runs[(len(runs) - 1) // 2]
+    _, payload = load_latest(study_dir / median.run.run_dir)
+    state = payload["algorithm"]["archive"]
+    bins = payload["config"]["algorithm"]["bins"]
+    archive = GridArchive(
+        num_params=state["params"].shape[1],
+        bins=bins,
+        descriptor_dim=round(math.log(state["params"].shape[0], bins)),
+    )
+    archive.load_state_dict(
+        {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
+    )
+    title = (
+        f"median MAP-Elites run (seed {median.run.seed}): {archive.num_elites} elites, "
+        f"best {archive.max_fitness:.2f} m at {median.last_frames / 1e6:.2f}M frames"
+    )
+    return archive_figure(archive, title=title)
+
+
+def _f(x: float | None, digits: int = 3) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def _value(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _p(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2g}"
+
+
+def _frames(f: int) -> str:
+    return f"{f / 1e9:g} B" if f >= 1e9 else f"{f / 1e6:g} M"
+
+
+def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
+    """One plain sentence: supported, contradicted, or not testable at this budget, and why."""
+    final = stats["phases"].get("final")
+    if final is None:
+        return "Not testable: the study has no final phase yet."
+    horizon = final["horizon"]
+    reach = (
+        f" The paper's numbers are at {_frames(claim.paper_frames)} frames, this study's "
+        f"at {_frames(horizon)}, so only the direction at equal frames is tested here."
+        if claim.paper_frames and horizon < claim.paper_frames
+        else ""
+    )
+    a, b = labels.get(claim.a, claim.a), labels.get(claim.b, claim.b)
+    algorithms = final["algorithms"]
+    if claim.a not in algorithms or (claim.kind != "first_above" and claim.b not in algorithms):
+        return "Not testable: the study ran no such algorithm."
+    if claim.kind == "greater":
+        test = next(
+            (
+                t
+                for t in final["tests"]
+                if t["view"] == claim.metric and {t["a"], t["b"]} == {claim.a, claim.b}
+            ),
+            None,
+        )
+        if test is None:
+            return f"Not testable: no {claim.metric} metric for both {a} and {b}."
+        flip = test["a"] != claim.a
+        ma, mb = test["summary_a"], test["summary_b"]
+        if flip:
+            ma, mb = mb, ma
+        w, u = test["wilcoxon"]["p"], test["mann_whitney"]["p"]
+        numbers = (
+            f"{a} {_f(ma['median'])} m vs {b} {_f(mb['median'])} m (medians, n = "
+            f"{ma['n']} and {mb['n']}; Wilcoxon p = {_p(w)}, Mann-Whitney p = {_p(u)})"
+        )
+        if w is None or u is None:
+            return f"Not testable: too few finished runs ({numbers})."
+        if w >= ALPHA and u >= ALPHA:
+            why = (
+                " n is too small for p < 0.05"
+                if max(test["wilcoxon"]["min_p"] or 1, test["mann_whitney"]["min_p"] or 1) >= ALPHA
+                else ""
+            )
+            return (
+                f"Not supported at this budget: no significant difference, {numbers}"
+                f"{'; ' + why.strip() if why else ''}.{reach}"
+            )
+        if ma["median"] > mb["median"]:
+            return f"Supported at this budget: {numbers}.{reach}"
+        return f"Contradicted at this budget: {b} is ahead, {numbers}.{reach}"
+    if claim.kind == "narrower":
+        va = algorithms[claim.a]["views"].get(claim.metric)
+        vb = algorithms[claim.b]["views"].get(claim.metric)
+        if va is None or vb is None:
+            return f"Not testable: no {claim.metric} metric for both {a} and {b}."
+        ia = va["horizon"]["q3"] - va["horizon"]["q1"]
+        ib = vb["horizon"]["q3"] - vb["horizon"]["q1"]
+        word = "Supported" if ia < ib else "Contradicted"
+        return (
+            f"{word} at this budget: the inter-quartile range across seeds is {ia:.3f} m for "
+            f"{a} and {ib:.3f} m for {b} (a description, not a test).{reach}"
+        )
+    if claim.kind == "first_above":
+        view = algorithms[claim.a]["views"].get(claim.metric)
+        if view is None:
+            return f"Not testable: {a} logged no {claim.metric} metric."
+        first = view["first"]
+        at = sorted(set(first["frames"]))
+        word = "Supported" if first["median"] > claim.threshold else "Contradicted"
+        return (
+            f"{word}: the first logged best of {a} (at {', '.join(f'{f:,}' for f in at)} frames) "
+            f"has median {_f(first['median'])} m (quartiles {_f(first['q1'])}-"
+            f"{_f(first['q3'])}, n = {first['n']}) against the paper's {claim.threshold} m."
+        )
+    entry = final["elites_above"].get(f"{claim.a}>{claim.b}")
+    if entry is None:
+        return f"Not testable: {a} kept no elites, or {b} logged no {claim.metric} metric."
+    counts = [c for c in entry["median"] if c is not None]
+    low, high = (min(counts), max(counts)) if counts else (math.nan, math.nan)
+    inside = counts and low >= claim.low
+    word = "Supported" if inside else "Contradicted"
+    return (
+        f"{word} at this budget: the median run's archive holds {low:g} to {high:g} elites "
+        f"above {b}'s median over the grid (the paper: {claim.low:g} to {claim.high:g}).{reach}"
+    )
+
+
+def render(
+    spec: StudySpec,
+    stats: dict[str, Any],
+    records: list[RunRecord],
+    made: dict[str, str],
+    study_dir: Path,
+) -> str:
+    """The report's markdown."""
+    labels = {name: spec.label(name) for name in spec.algorithms}
+    budget = spec.chosen
+    lines = [f"# Study `{spec.name}`, budget `{spec.budget}`", ""]
+    if budget.note:
+        lines += [budget.note.strip(), ""]
+    lines += _budget_lines(spec, records, study_dir)
+    final = stats["phases"].get("final")
+    if final is not None:
+        lines += [
+            f"## Results at {final['horizon']:,} frames",
+            "",
+            "| algorithm | config | value | metric | n | median (m) | IQR (m) |",
+            "|---|---|---|---|---:|---:|---|",
+        ]
+        for name, entry in final["algorithms"].items():
+            for view, v in entry["views"].items():
+                h = v["horizon"]
+                lines.append(
+                    f"| {labels[name]} | {entry['config_id']} | {view} | `{v['metric']}` "
+                    f"| {h['n']} | {_f(h['median'])} | {_f(h['q1'])}-{_f(h['q3'])} |"
+                )
+        lines += [
+            "",
+            "`paper`: what the paper compares (MAP-Elites and random search: the best "
+            "distance found, one episode per individual; PPO: the training episodes' "
+            "distance, as its code logged it). `evaluated`: the evaluation hook's re-run "
+            "of the current policy (the best elite, PPO's mean action) from the same "
+            "starts every time.",
+            "",
+            "### Tests at equal frames",
+            "",
+            "| a vs b | value | Wilcoxon n, W, p (smallest p at n), r | Mann-Whitney U, p "
+            "(smallest p), A | median(a) - median(b) [95% bootstrap CI] |",
+            "|---|---|---|---|---|",
+        ]
+        for t in final["tests"]:
+            w, u, d = t["wilcoxon"], t["mann_whitney"], t["median_difference"]
+            lines.append(
+                f"| {labels[t['a']]} vs {labels[t['b']]} | {t['view']} | {w['n']}, "
+                f"{_f(w['statistic'], 1)}, {_p(w['p'])} ({_p(w['min_p'])}), "
+                f"{_f(w['rank_biserial'], 2)} | {_f(u['u'], 1)}, {_p(u['p'])} ({_p(u['min_p'])}), "
+                f"{_f(u['a12'], 2)} | {_f(d['value'])} [{_f(d['ci_low'])}, {_f(d['ci_high'])}] |"
+            )
+        lines += [
+            "",
+            "Wilcoxon pairs replication i of a with replication i of b (by seed "
+            "order), as the paper reports it; the runs are independent, so Mann-Whitney "
+            "is the fitting test. r: matched-pairs rank-biserial correlation; A: "
+            "Vargha-Delaney A, P(a > b).",
+            "",
+        ]
+    if spec.claims:
+        lines += [
+            "## The paper's claims",
+            "",
+            "| claim (the paper) | the paper | this study |",
+            "|---|---|---|",
+        ]
+        for claim in spec.claims:
+            lines.append(
+                f"| {claim.text} | {_paper_numbers(claim)} | {verdict(claim, stats, labels)} |"
+            )
+        lines.append("")
+    if made:
+        lines += ["## Figures", ""]
+        captions = {
+            "curves": "Median and inter-quartile range across seeds against frames (the "
+            "paper's Fig. 1 left).",
+            "elites": "Elites in each archive above the other algorithm's median, median and "
+            "IQR across runs (the paper's Fig. 1 right).",
+            "archive": "The archive of the median MAP-Elites run (the paper's Fig. 2 right).",
+            "search": "Per-config medians of the search at a quarter, half and all of its "
+            "horizon (the paper's Fig. 2 left).",
+        }
+        for key, path in made.items():
+            lines += [f"![{key}]({path})", "", captions[key], ""]
+    lines += _table1(spec, stats, labels)
+    lines += _search_lines(stats, labels)
+    lines += _environment_lines(spec, records)
+    return "\n".join(lines) + "\n"
+
+
+def _paper_numbers(claim: Claim) -> str:
+    parts = []
+    if claim.paper_a is not None and claim.paper_b is not None:
+        parts.append(f"{claim.paper_a:g} m vs {claim.paper_b:g} m")
+    if claim.paper_p is not None:
+        parts.append(f"p = {claim.paper_p:g}")
+    if claim.paper_n is not None:
+        parts.append(f"n = {claim.paper_n}")
+    if claim.threshold is not None:
+        parts.append(f"above {claim.threshold:g} m")
+    if claim.low is not None:
+        parts.append(f"{claim.low:g} to {claim.high:g} elites")
+    if claim.paper_frames:
+        parts.append(f"at {_frames(claim.paper_frames)} frames")
+    return ", ".join(parts) or "-"
+
+
+def _budget_lines(spec: StudySpec, records: list[RunRecord], study_dir: Path) -> list[str]:
+    finished = [r for r in records if r.result is not None]
+    planned = sum(r.run.total_frames for r in records)
+    spent = sum(r.result["frames"] for r in finished)
+    train = sum(r.result["train_seconds"] for r in finished)
+    sessions = _driver_sessions(study_dir)
+    wall = sum(end - start for start, end in sessions)
+    lines = [
+        "## Budget",
+        "",
+        f"- Runs: {len(finished)} finished of {len(records)} planned; frames: "
+        f"{spent:,} spent of {planned:,} planned.",
+        f"- Time: the runs' own training time sums to {train / 3600:.2f} h; the driver ran "
+        f"{wall / 3600:.2f} h in {len(sessions)} session(s), each run on "
+        f"{spec.chosen.threads_per_run} physics thread(s).",
+    ]
+    by_algorithm: dict[str, list[float]] = {}
+    for r in finished:
+        if r.result["frames_per_second"]:
+            by_algorithm.setdefault(r.run.algorithm, []).append(r.result["frames_per_second"])
+    for name, fps in by_algorithm.items():
+        fps.sort()
+        lines.append(
+            f"- {spec.label(name)}: {fps[len(fps) // 2]:,.0f} frames/s per run "
+            f"(median of {len(fps)}; range {fps[0]:,.0f}-{fps[-1]:,.0f})."
+        )
+    return [*lines, ""]
+
+
+def _driver_sessions(study_dir: Path) -> list[tuple[float, float]]:
+    path = study_dir / "sessions.json"
+    if not path.exists():
+        return []
+    return [(s["start"], s["end"]) for s in json.loads(path.read_text())]
+
+
+def _table1(spec: StudySpec, stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
+    """The selected configs (the paper's Table 1)."""
+    lines = ["## Selected configs (the paper's Table 1)", ""]
+    final = stats["phases"].get("final")
+    if final is None:
+        return []
+    lines += ["| algorithm | config | base config | sampled values |", "|---|---|---|---|"]
+    for name, entry in final["algorithms"].items():
+        params = ", ".join(f"`{k}` = {_value(v)}" for k, v in entry["params"].items())
+        params = params or "(the base)"
+        lines.append(
+            f"| {labels[name]} | {entry['config_id']} | "
+            f"`{spec.algorithms[name].config}` | {params} |"
+        )
+    return [*lines, ""]
+
+
+def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
+    search = stats["phases"].get("search")
+    if search is None:
+        return [
+            "## Search",
+            "",
+            "This budget runs no search: the final phase runs the configs the paper selected.",
+            "",
+        ]
+    lines = [
+        "## Search",
+        "",
+        f"Horizon {search['horizon']:,} frames; per-config medians of the "
+        "paper's metric at the frames given, best first.",
+        "",
+    ]
+    for name, entry in search["configs"]["algorithms"].items():
+        configs = sorted(entry["configs"], key=lambda c: -(c["medians"][-1] or -math.inf))
+        lines += [
+            f"**{labels[name]}** (`{entry['metric']}`, {len(configs)} configs):",
+            "",
+            "| config | values | "
+            + " | ".join(f"{f:,}" for f in search["configs"]["frames"])
+            + " |",
+            "|---|---|" + "---:|" * len(search["configs"]["frames"]),
+        ]
+        for c in configs[:10]:
+            values = ", ".join(f"{k}={_value(v)}" for k, v in c["params"].items()) or "(base)"
+            lines.append(
+                f"| {c['config_id']} | {values} | " + " | ".join(_f(m) for m in c["medians"]) + " |"
+            )
+        lines.append("")
+    return lines
+
+
+def _environment_lines(spec: StudySpec, records: list[RunRecord]) -> list[str]:
+    seeds = sorted({r.run.seed for r in records})
+    packages = []
+    for name in ("hexrl", "torch", "torchrl", "tensordict", "mujoco", "ray", "scipy", "numpy"):
+        try:
+            packages.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            packages.append(f"{name} not installed")
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return [
+        "## Seeds, versions, hardware",
+        "",
+        f"- Study seed {spec.seed}; run seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} distinct)."
+        if seeds
+        else "- No runs.",
+        f"- {', '.join(packages)}; Python {platform.python_version()}.",
+        f"- {cpu}, {os.cpu_count()} cores seen by the report's process; {platform.platform()}.",
+        "",
+    ]

@@ -1,0 +1,343 @@
+"""Study specs: YAML files in `configs/study/` checked by dataclasses and OmegaConf.
+
+A spec names, per algorithm, a base run config, a search space and the metrics a comparison
+reads; the claims of the paper to check; and budgets, each a preset of the two phases (a
+search over sampled configs, then a final phase on fresh seeds). `load_spec(path, overrides)`
+returns a `StudySpec` with its budget chosen; an unknown key, a wrong type or a bad value
+raises `ConfigError` naming the file (or override), the key's full path and the nearest key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
+
+from hexrl._checks import check_choice
+from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line, unknown_key_message
+
+KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
+CLAIMS = ("greater", "narrower", "first_above", "elites_above")
+
+
+@dataclass
+class SearchParam:
+    """How one run-config key is sampled."""
+
+    kind: str = "uniform"
+    """"uniform" or "log_uniform" in [low, high]; "int_uniform": an integer in [low, high]
+    times `unit`; "choice": one of `values`, each equally likely."""
+    low: float | None = None
+    """The range's lower end."""
+    high: float | None = None
+    """The range's upper end."""
+    values: list[Any] | None = None
+    """The options of a "choice"."""
+    unit: int = 1
+    """"int_uniform": the value is the integer drawn times this (1024 for Ki frames)."""
+    zero_probability: float = 0.0
+    """The value is 0 with this probability, sampled otherwise (the paper's entropy
+    coefficient: 0 in 75% of configs)."""
+    steps_per_env: int | None = None
+    """Also sets `env.num_envs` to value / steps_per_env: a PPO batch size tied to the envs,
+    so that each env collects whole episodes in every batch."""
+
+    def check(self, key: str) -> None:
+        """Raises ValueError naming `key` for an empty or inverted range."""
+        check_choice(f"{key}.kind", self.kind, KINDS)
+        if self.kind == "choice":
+            if not self.values:
+                raise ValueError(f"{key}.values must list at least one option, got {self.values}")
+            return
+        if self.low is None or self.high is None:
+            raise ValueError(f"{key}: kind {self.kind!r} needs low and high")
+        if not self.low < self.high:
+            raise ValueError(
+                f"{key}: the range [{self.low}, {self.high}] is empty or inverted "
+                "(low must be < high)"
+            )
+        if self.kind == "log_uniform" and self.low <= 0:
+            raise ValueError(f"{key}: log_uniform needs low > 0, got {self.low}")
+        if not 0 <= self.zero_probability <= 1:
+            raise ValueError(
+                f"{key}.zero_probability must be in [0, 1], got {self.zero_probability}"
+            )
+        if self.unit < 1 or (self.steps_per_env is not None and self.steps_per_env < 1):
+            raise ValueError(f"{key}: unit and steps_per_env must be >= 1")
+
+
+@dataclass
+class Metrics:
+    """The logged tags a comparison reads for one algorithm."""
+
+    paper: str = "train/best_distance"
+    """What the paper compares: MAP-Elites' best distance found, PPO's training episodes."""
+    evaluated: str | None = "eval/distance"
+    """The evaluation hook's re-run of the current policy (PPO's mean action, the best
+    elite from the evaluation's starts); None: not logged."""
+
+
+@dataclass
+class AlgorithmEntry:
+    """One algorithm of the study."""
+
+    config: str = ""
+    """Its base run config, relative to the spec file (e.g. `../map_elites/open_loop.yaml`)."""
+    label: str = ""
+    """Its name in figures and the report; default the algorithm's name."""
+    metrics: Metrics = field(default_factory=Metrics)
+    search: dict[str, SearchParam] = field(default_factory=dict)
+    """Run-config keys (dotted, e.g. `algorithm.learning_rate`) and how each is sampled;
+    empty: the base config only."""
+
+
+@dataclass
+class SearchPhase:
+    """Phase 1: sampled configs for a short horizon with a few replications."""
+
+    frames: int = 0
+    """The horizon, frames per run."""
+    configs: dict[str, int] = field(default_factory=dict)
+    """Configs sampled per algorithm (1 for one without a search space)."""
+    replications: dict[str, int] = field(default_factory=dict)
+    """Runs per config, per algorithm."""
+
+
+@dataclass
+class FinalPhase:
+    """Phase 2: the selected configs for the long horizon, on fresh seeds."""
+
+    frames: int = 0
+    """The horizon, frames per run."""
+    select: str = "best"
+    """"best": the `top` configs of the search by median of the paper's metric; "base":
+    the base configs (the paper's selected settings), whatever the search found."""
+    top: int = 1
+    """Configs taken from the search per algorithm (all it has, if fewer)."""
+    replications: int = 20
+    """Runs per selected config."""
+
+
+@dataclass
+class Budget:
+    """A preset of the phases and how the runs log."""
+
+    search: SearchPhase | None = None
+    """None: no search (the final phase then runs the base configs)."""
+    final: FinalPhase = field(default_factory=FinalPhase)
+    log_every: int = 1_000_000
+    """Frames between evaluations, elite records and the statistics' grid points."""
+    checkpoint_every: int = 1_000_000
+    """Frames between each run's checkpoints (a restarted study resumes from them)."""
+    threads_per_run: int = 1
+    """Physics threads of each run; runs at once x threads = the cores Ray was given."""
+    overrides: dict[str, list[str]] = field(default_factory=dict)
+    """Per algorithm, `key=value` overrides applied after sampling (e.g. smaller
+    populations for a smoke test); they win over the search space."""
+    note: str = ""
+    """What this budget is, for the report."""
+
+
+@dataclass
+class Claim:
+    """One claim of the paper, checked by the report."""
+
+    kind: str = "greater"
+    """"greater": `a` ends above `b` (tests at the final horizon); "narrower": `a`'s
+    inter-quartile range across seeds at the horizon is below `b`'s; "first_above": `a`'s
+    first logged value is above `threshold`; "elites_above": `a`'s elites above `b`'s median
+    number at least `low` (the paper: between `low` and `high`)."""
+    text: str = ""
+    """The paper's words and numbers."""
+    a: str = "map_elites"
+    b: str = "ppo"
+    metric: str = "paper"
+    """Which of the algorithms' `metrics` the claim reads: "paper" or "evaluated"."""
+    paper_frames: int = 0
+    """The frames the paper's numbers are at."""
+    paper_a: float | None = None
+    paper_b: float | None = None
+    paper_p: float | None = None
+    paper_n: int | None = None
+    threshold: float | None = None
+    low: float | None = None
+    high: float | None = None
+
+
+@dataclass
+class StudySpec:
+    """A study: algorithms, claims, budgets, and the chosen budget."""
+
+    name: str = ""
+    """Names the study (default study_dir: `studies/<name>-<budget>`)."""
+    controller: str = "open_loop"
+    """The controller every base config must use."""
+    seed: int = 0
+    """Seeds the config sampling and offsets the runs' seeds."""
+    budget: str = "smoke"
+    """Which of `budgets` to run."""
+    study_dir: str | None = None
+    """Where the study writes; None: `studies/<name>-<budget>`."""
+    algorithms: dict[str, AlgorithmEntry] = field(default_factory=dict)
+    claims: list[Claim] = field(default_factory=list)
+    budgets: dict[str, Budget] = field(default_factory=dict)
+    source: str = ""
+    """The spec file (set by `load_spec`)."""
+
+    @property
+    def chosen(self) -> Budget:
+        return self.budgets[self.budget]
+
+    def base_config(self, algorithm: str) -> Path:
+        """The path of an algorithm's base run config."""
+        return (Path(self.source).parent / self.algorithms[algorithm].config).resolve()
+
+    def label(self, algorithm: str) -> str:
+        return self.algorithms[algorithm].label or algorithm
+
+    def resolved_dir(self) -> Path:
+        return Path(self.study_dir or f"studies/{self.name}-{self.budget}")
+
+
+def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
+    """Reads a study spec, applies `key=value` overrides (`budget=laptop`, `seed=1`,
+    `study_dir=...`) and checks it.
+
+    Raises:
+        ConfigError: the file is missing or not YAML, a key is unknown, a value has the
+            wrong type or is out of range, a range is empty or inverted, a budget names an
+            unknown algorithm or is smaller than one step of a run.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"study spec {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path} is not valid YAML: {error}") from error
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} must hold a mapping of keys, got {type(data).__name__}")
+    merged: DictConfig = OmegaConf.structured(StudySpec)
+    layers = [(str(path), data)]
+    for item in overrides:
+        if "=" not in item or item.startswith("="):
+            raise ConfigError(f"override {item!r} must look like key=value, e.g. budget=laptop")
+        try:
+            layers.append(
+                (f"override {item!r}", OmegaConf.to_container(OmegaConf.from_dotlist([item])))
+            )
+        except OmegaConfBaseException as error:
+            raise ConfigError(f"override {item!r}: {first_line(error)}") from error
+    for source, layer in layers:
+        try:
+            merged = OmegaConf.merge(merged, _integral_floats_to_int(layer, StudySpec))
+        except ConfigKeyError as error:
+            raise ConfigError(f"{source}: {unknown_key_message(error, merged)}") from None
+        except OmegaConfBaseException as error:
+            raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
+    spec: StudySpec = OmegaConf.to_object(merged)
+    spec.source = str(path.resolve())
+    try:
+        _check(spec)
+    except ValueError as error:
+        raise ConfigError(f"{' + '.join(s for s, _ in layers)}: {error}") from None
+    return spec
+
+
+def _check(spec: StudySpec) -> None:
+    if not spec.name:
+        raise ValueError("name must be set (it names the study directory)")
+    if spec.seed < 0:
+        raise ValueError(f"seed must be >= 0, got {spec.seed}")
+    if not spec.algorithms:
+        raise ValueError("algorithms must name at least one algorithm")
+    for name, entry in spec.algorithms.items():
+        check_choice("algorithms key", name, ALGORITHM_CONFIGS)
+        if not entry.config:
+            raise ValueError(f"algorithms.{name}.config must name a base run config")
+        base = spec.base_config(name)
+        if not base.is_file():
+            raise ValueError(f"algorithms.{name}.config: {base} does not exist")
+        for key, param in entry.search.items():
+            param.check(f"algorithms.{name}.search.{key}")
+    check_choice("budget", spec.budget, spec.budgets)
+    for name, budget in spec.budgets.items():
+        _check_budget(spec, f"budgets.{name}", budget)
+    for i, claim in enumerate(spec.claims):
+        where = f"claims[{i}]"
+        check_choice(f"{where}.kind", claim.kind, CLAIMS)
+        for side in ("a", "b") if claim.kind != "first_above" else ("a",):
+            check_choice(f"{where}.{side}", getattr(claim, side), spec.algorithms)
+        check_choice(f"{where}.metric", claim.metric, ["paper", "evaluated"])
+
+
+def _check_budget(spec: StudySpec, where: str, budget: Budget) -> None:
+    for key in ("log_every", "checkpoint_every", "threads_per_run"):
+        if getattr(budget, key) < 1:
+            raise ValueError(f"{where}.{key} must be >= 1, got {getattr(budget, key)}")
+    for name in budget.overrides:
+        check_choice(f"{where}.overrides key", name, spec.algorithms)
+    if budget.search is not None:
+        s = budget.search
+        for key in ("configs", "replications"):
+            table = getattr(s, key)
+            for name, count in table.items():
+                check_choice(f"{where}.search.{key} key", name, spec.algorithms)
+                if count < 1:
+                    raise ValueError(f"{where}.search.{key}.{name} must be >= 1, got {count}")
+            missing = [n for n in spec.algorithms if n not in table]
+            if missing:
+                raise ValueError(f"{where}.search.{key} lacks {missing}")
+        for name, count in s.configs.items():
+            if not spec.algorithms[name].search and count != 1:
+                raise ValueError(
+                    f"{where}.search.configs.{name} is {count}, but algorithms.{name} has no "
+                    "search space: its only config is the base one (set it to 1)"
+                )
+        if s.frames < 1:
+            raise ValueError(f"{where}.search.frames must be >= 1, got {s.frames}")
+    f = budget.final
+    check_choice(f"{where}.final.select", f.select, ["best", "base"])
+    if f.select == "best" and budget.search is None:
+        raise ValueError(f"{where}.final.select is 'best' but {where} has no search")
+    for key in ("frames", "top", "replications"):
+        if getattr(f, key) < 1:
+            raise ValueError(f"{where}.final.{key} must be >= 1, got {getattr(f, key)}")
+
+
+def spec_to_dict(spec: StudySpec) -> dict[str, Any]:
+    """The spec as plain data, without its source path (two copies of one spec in different
+    places are the same study)."""
+    data = OmegaConf.to_container(OmegaConf.structured(spec))
+    data.pop("source")
+    return data
+
+
+def _integral_floats_to_int(data: Any, schema: Any) -> Any:
+    """Turns `2e7` (YAML reads it as a float) into an int where the schema wants an int."""
+    origin = typing.get_origin(schema)
+    if origin is dict and isinstance(data, dict):
+        value_type = typing.get_args(schema)[1]
+        return {k: _integral_floats_to_int(v, value_type) for k, v in data.items()}
+    if origin is list and isinstance(data, list):
+        item_type = typing.get_args(schema)[0]
+        return [_integral_floats_to_int(v, item_type) for v in data]
+    if typing.get_origin(schema) in (typing.Union, type(int | None)):
+        args = [a for a in typing.get_args(schema) if a is not type(None)]
+        return _integral_floats_to_int(data, args[0]) if len(args) == 1 else data
+    if dataclasses.is_dataclass(schema) and isinstance(data, dict):
+        hints = typing.get_type_hints(schema)
+        return {
+            k: _integral_floats_to_int(v, hints[k]) if k in hints else v for k, v in data.items()
+        }
+    if schema is int and isinstance(data, float) and math.isfinite(data) and data.is_integer():
+        return int(data)
+    return data

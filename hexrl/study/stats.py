@@ -1,0 +1,309 @@
+"""A study's statistics, with `scipy.stats`: medians and IQRs over replications on a common
+frame grid, tests between algorithms at equal frames, and MAP-Elites' elites above another
+algorithm's median.
+
+Tests: the Wilcoxon signed-rank test the paper reports (replication i of one algorithm paired
+with replication i of the other, by seed order) and the Mann-Whitney U test (the right one for
+independent runs), each with n, the statistic, the p-value, the smallest p that n allows and
+an effect size (matched-pairs rank-biserial; Vargha-Delaney A), and a bootstrap confidence
+interval of the difference of medians.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+from scipy import stats as st
+
+from hexrl.study.results import RunRecord
+from hexrl.study.spec import StudySpec
+
+VIEWS = ("paper", "evaluated")
+BOOTSTRAP_RESAMPLES = 9999
+
+
+def frame_grid(every: int, horizon: int) -> list[int]:
+    """Multiples of `every` below `horizon`, then `horizon`."""
+    return [*range(every, horizon, every), horizon]
+
+
+def summary(values: list[float]) -> dict[str, Any]:
+    """Median, quartiles and n of the finite values (NaN and n 0 when none)."""
+    finite = np.asarray([v for v in values if math.isfinite(v)], dtype=np.float64)
+    if not len(finite):
+        return {"median": math.nan, "q1": math.nan, "q3": math.nan, "n": 0}
+    q1, median, q3 = np.percentile(finite, [25, 50, 75])
+    return {"median": float(median), "q1": float(q1), "q3": float(q3), "n": len(finite)}
+
+
+def wilcoxon(a: list[float], b: list[float]) -> dict[str, Any]:
+    """The signed-rank test of pairs (a[i], b[i]) with both finite, two-sided."""
+    pairs = [(x, y) for x, y in zip(a, b, strict=False) if math.isfinite(x) and math.isfinite(y)]
+    n = len(pairs)
+    out: dict[str, Any] = {
+        "n": n,
+        "statistic": math.nan,
+        "p": math.nan,
+        "min_p": min(1.0, 2.0 ** (1 - n)) if n else math.nan,
+        "rank_biserial": math.nan,
+    }
+    if n == 0:
+        return out
+    d = np.asarray([x - y for x, y in pairs])
+    nonzero = d[d != 0]
+    if len(nonzero) == 0:  # every pair tied: no evidence of a difference
+        out.update(statistic=0.0, p=1.0, rank_biserial=0.0)
+        return out
+    result = st.wilcoxon([x for x, _ in pairs], [y for _, y in pairs])
+    ranks = st.rankdata(np.abs(nonzero))
+    r = (ranks[nonzero > 0].sum() - ranks[nonzero < 0].sum()) / ranks.sum()
+    out.update(statistic=float(result.statistic), p=float(result.pvalue), rank_biserial=float(r))
+    return out
+
+
+def mann_whitney(a: list[float], b: list[float]) -> dict[str, Any]:
+    """The U test of the finite values of a against b, two-sided; `a12` is P(a > b) + ½P(a = b)."""
+    x = [v for v in a if math.isfinite(v)]
+    y = [v for v in b if math.isfinite(v)]
+    out: dict[str, Any] = {
+        "n_a": len(x),
+        "n_b": len(y),
+        "u": math.nan,
+        "p": math.nan,
+        "min_p": math.nan,
+        "a12": math.nan,
+    }
+    if not x or not y:
+        return out
+    result = st.mannwhitneyu(x, y, alternative="two-sided")
+    out.update(
+        u=float(result.statistic),
+        p=float(result.pvalue),
+        min_p=min(1.0, 2.0 / math.comb(len(x) + len(y), len(x))),
+        a12=float(result.statistic) / (len(x) * len(y)),
+    )
+    return out
+
+
+def median_difference(
+    a: list[float], b: list[float], *, seed: int = 0, confidence: float = 0.95
+) -> dict[str, Any]:
+    """median(a) - median(b) with a percentile bootstrap interval (seeded: reproducible)."""
+    x = np.asarray([v for v in a if math.isfinite(v)])
+    y = np.asarray([v for v in b if math.isfinite(v)])
+    out = {"value": math.nan, "ci_low": math.nan, "ci_high": math.nan, "confidence": confidence}
+    if not len(x) or not len(y):
+        return out
+    out["value"] = float(np.median(x) - np.median(y))
+    if len(x) < 2 or len(y) < 2:
+        return out
+
+    def difference(p, q, axis):
+        return np.median(p, axis=axis) - np.median(q, axis=axis)
+
+    result = st.bootstrap(
+        (x, y),
+        difference,
+        vectorized=True,
+        paired=False,
+        n_resamples=BOOTSTRAP_RESAMPLES,
+        confidence_level=confidence,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    out.update(
+        ci_low=float(result.confidence_interval.low), ci_high=float(result.confidence_interval.high)
+    )
+    return out
+
+
+def compare(a: list[float], b: list[float], *, seed: int = 0) -> dict[str, Any]:
+    """Every test of a against b (values in replication order)."""
+    return {
+        "summary_a": summary(a),
+        "summary_b": summary(b),
+        "wilcoxon": wilcoxon(a, b),
+        "mann_whitney": mann_whitney(a, b),
+        "median_difference": median_difference(a, b, seed=seed),
+    }
+
+
+def _metric(spec: StudySpec, algorithm: str, view: str) -> str | None:
+    metrics = spec.algorithms[algorithm].metrics
+    return metrics.paper if view == "paper" else metrics.evaluated
+
+
+def _by_seed(records: list[RunRecord]) -> list[RunRecord]:
+    return sorted(records, key=lambda r: r.run.seed)
+
+
+def _best_config(spec: StudySpec, name: str, records: list[RunRecord], horizon: int) -> str:
+    metric = _metric(spec, name, "paper")
+    configs = sorted({r.run.config_id for r in records})
+
+    def median(config: str) -> float:
+        m = summary([r.value_at(metric, horizon) for r in records if r.run.config_id == config])
+        return m["median"] if m["n"] else -math.inf
+
+    return min(configs, key=lambda c: (-median(c), c))  # ties: the lowest id
+
+
+def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict[str, Any]:
+    """Curves, horizon values, tests and elites above, for one phase's records; each
+    algorithm is represented by its best config at the horizon (the paper's single best)."""
+    grid = frame_grid(spec.chosen.log_every, horizon)
+    algorithms: dict[str, Any] = {}
+    chosen: dict[str, list[RunRecord]] = {}
+    for name in spec.algorithms:
+        mine = [r for r in records if r.run.algorithm == name]
+        if not mine:
+            continue
+        config = _best_config(spec, name, mine, horizon)
+        runs = _by_seed([r for r in mine if r.run.config_id == config])
+        chosen[name] = runs
+        entry: dict[str, Any] = {
+            "config_id": config,
+            "params": runs[0].run.params,
+            "seeds": [r.run.seed for r in runs],
+            "views": {},
+        }
+        for view in VIEWS:
+            metric = _metric(spec, name, view)
+            if metric is None or not any(metric in r.series for r in runs):
+                continue
+            points = [summary([r.value_at(metric, f) for r in runs]) for f in grid]
+            at_first = [r.first(metric) for r in runs]
+            entry["views"][view] = {
+                "metric": metric,
+                "frames": grid,
+                "median": [p["median"] for p in points],
+                "q1": [p["q1"] for p in points],
+                "q3": [p["q3"] for p in points],
+                "n": [p["n"] for p in points],
+                "horizon": {
+                    **summary([r.value_at(metric, horizon) for r in runs]),
+                    "values": [r.value_at(metric, horizon) for r in runs],
+                },
+                "first": {**summary([v for _, v in at_first]), "frames": [f for f, _ in at_first]},
+            }
+        algorithms[name] = entry
+    tests = []
+    for a, b in combinations(chosen, 2):
+        for view in VIEWS:
+            ma, mb = _metric(spec, a, view), _metric(spec, b, view)
+            if view not in algorithms[a]["views"] or view not in algorithms[b]["views"]:
+                continue
+            values_a = [r.value_at(ma, horizon) for r in chosen[a]]
+            values_b = [r.value_at(mb, horizon) for r in chosen[b]]
+            tests.append(
+                {
+                    "a": a,
+                    "b": b,
+                    "view": view,
+                    "metric_a": ma,
+                    "metric_b": mb,
+                    "frames": horizon,
+                    **compare(values_a, values_b, seed=spec.seed),
+                }
+            )
+    elites = {}
+    for a, runs in chosen.items():
+        if not any(r.elites for r in runs):
+            continue
+        for b in chosen:
+            if b == a or "paper" not in algorithms[b]["views"]:
+                continue
+            threshold = algorithms[b]["views"]["paper"]["median"]
+            counts = []
+            for f, t in zip(grid, threshold, strict=True):
+                row = []
+                for r in runs:
+                    fitness = r.elites_at(f)
+                    row.append(
+                        math.nan if fitness is None or math.isnan(t) else float((fitness > t).sum())
+                    )
+                counts.append(summary(row))
+            elites[f"{a}>{b}"] = {
+                "a": a,
+                "b": b,
+                "frames": grid,
+                "threshold": threshold,
+                "median": [c["median"] for c in counts],
+                "q1": [c["q1"] for c in counts],
+                "q3": [c["q3"] for c in counts],
+                "n": [c["n"] for c in counts],
+            }
+    return {
+        "horizon": horizon,
+        "grid": grid,
+        "algorithms": algorithms,
+        "tests": tests,
+        "elites_above": elites,
+    }
+
+
+def search_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict[str, Any]:
+    """Per algorithm and config, the median of the paper's metric over its replications at a
+    quarter, half and all of the search's horizon (the paper's Fig. 2 left)."""
+    grid = frame_grid(spec.chosen.log_every, horizon)
+    marks = sorted({min(grid, key=lambda f, q=q: abs(f - q * horizon)) for q in (0.25, 0.5, 1)})
+    out: dict[str, Any] = {"frames": marks, "algorithms": {}}
+    for name in spec.algorithms:
+        metric = _metric(spec, name, "paper")
+        mine = [r for r in records if r.run.algorithm == name]
+        configs = []
+        for config in sorted({r.run.config_id for r in mine}):
+            runs = [r for r in mine if r.run.config_id == config]
+            configs.append(
+                {
+                    "config_id": config,
+                    "params": runs[0].run.params,
+                    "medians": [
+                        summary([r.value_at(metric, f) for r in runs])["median"] for f in marks
+                    ],
+                    "n": len(runs),
+                }
+            )
+        out["algorithms"][name] = {"metric": metric, "configs": configs}
+    return out
+
+
+def study_stats(
+    spec: StudySpec, records: list[RunRecord], selected: dict[str, list[str]]
+) -> dict[str, Any]:
+    """Everything `stats.json` holds (no timings: a restarted study's equals an
+    uninterrupted one's)."""
+    budget = spec.chosen
+    out: dict[str, Any] = {
+        "study": spec.name,
+        "budget": spec.budget,
+        "seed": spec.seed,
+        "selected": selected,
+        "phases": {},
+    }
+    search = [r for r in records if r.run.phase == "search"]
+    if budget.search is not None and search:
+        out["phases"]["search"] = {
+            **phase_stats(spec, search, budget.search.frames),
+            "configs": search_stats(spec, search, budget.search.frames),
+        }
+    final = [r for r in records if r.run.phase == "final"]
+    if final:
+        out["phases"]["final"] = phase_stats(spec, final, budget.final.frames)
+    return clean(out)
+
+
+def clean(data: Any) -> Any:
+    """NaN and infinities to None (JSON has neither)."""
+    if isinstance(data, dict):
+        return {k: clean(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [clean(v) for v in data]
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    if isinstance(data, np.generic):
+        return clean(data.item())
+    return data
