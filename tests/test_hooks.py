@@ -152,3 +152,41 @@ def test_bad_hook_arguments_are_named(make_search):
         EarlyStop(metric="eval/distance", threshold=1.0, mode="maximum")
     with pytest.raises(RuntimeError, match="give it a path or the trainer a run_dir"):
         hexrl.Trainer(make_search(), 10, hooks=[MetricsFile()]).train()
+
+
+def test_elite_log_records_the_archive_fitnesses_and_is_cut_back_on_resume(make_hexapod, tmp_path):
+    from hexrl.algorithms import MAPElites
+    from hexrl.hooks import EliteLog
+
+    def build():
+        env = make_hexapod(controller="open_loop", num_envs=4)
+        return MAPElites(env, hidden=[2, 2], batch_size=4, bins=2, seed=0)
+
+    step = 4 * 333
+    me = build()
+    hooks = [EliteLog(every=2 * step), Checkpoint(every=3 * step)]
+    hexrl.Trainer(me, 5 * step, hooks=hooks, run_dir=tmp_path).train()
+    path = tmp_path / "elites.jsonl"
+    records = [json.loads(line) for line in path.read_text().splitlines()]
+    # The random start spends 2 steps' frames: due at 2, 4 (crossed by 4) and at the end (5).
+    assert [r["frames"] for r in records] == [2 * step, 4 * step, 5 * step]
+    assert records[-1]["fitness"] == me.elite_fitness().tolist()
+    assert records[-1]["fitness"] == sorted(records[-1]["fitness"], reverse=True)
+    assert len(records[-1]["fitness"]) == me.archive.num_elites
+    # Resumed from the checkpoint at 3 steps (the one at the end removed), the records after
+    # it are dropped and written again, the same.
+    checkpoint.list_checkpoints(tmp_path)[-1].unlink()
+    hooks = [EliteLog(every=2 * step), Checkpoint(every=3 * step)]
+    resumed = hexrl.Trainer.resume(tmp_path, algorithm=build(), hooks=hooks)
+    assert resumed.frames == 3 * step
+    resumed.train()
+    assert [json.loads(line) for line in path.read_text().splitlines()] == records
+
+
+def test_elite_log_writes_nothing_for_an_algorithm_without_elites(make_search, tmp_path):
+    from hexrl.hooks import EliteLog
+
+    hexrl.Trainer(
+        make_search(), 2 * FRAMES_PER_STEP, hooks=[EliteLog(every=1)], run_dir=tmp_path
+    ).train()
+    assert (tmp_path / "elites.jsonl").read_text() == ""

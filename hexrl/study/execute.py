@@ -203,6 +203,28 @@ def stop_leftovers(study_dir: Path) -> list[int]:
     return found
 
 
+def check_address(address: str) -> None:
+    """Fails fast, with the reason, when a `host:port` or `ray://host:port` address does not
+    accept connections (Ray's own connect waits half a minute or more first).
+
+    Raises:
+        StudyError: nothing listens there.
+    """
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto" and other forms Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as error:
+        raise StudyError(
+            f"cannot reach Ray at {address!r}: {error.strerror or error}; start the cluster "
+            "(`ray start --head`) or leave --address out for a local Ray"
+        ) from None
+
+
 def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[str, Any]:
     """Connects to Ray at `address`, or starts a local Ray on `cores` (default: this
     process's cores) whose processes carry this driver's token.
@@ -364,6 +386,8 @@ def run_study(
     from hexrl.study.results import select_configs
 
     started = time.time()
+    if address is not None:
+        check_address(address)  # before anything is written
     study_dir = spec.resolved_dir().resolve()
     with study_lock(study_dir):
         check_spec(study_dir, spec, command or " ".join(sys.argv))

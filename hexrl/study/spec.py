@@ -10,7 +10,9 @@ raises `ConfigError` naming the file (or override), the key's full path and the 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import re
 import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line, unknown_key_message
+from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
 CLAIMS = ("greater", "narrower", "first_above", "elites_above")
@@ -240,9 +242,11 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
         try:
             merged = OmegaConf.merge(merged, _integral_floats_to_int(layer, StudySpec))
         except ConfigKeyError as error:
-            raise ConfigError(f"{source}: {unknown_key_message(error, merged)}") from None
+            raise ConfigError(f"{source}: {_unknown_key(error)}") from None
         except OmegaConfBaseException as error:
             raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
+        except TypeError as error:  # OmegaConf's merge of a mapping into a list
+            raise ConfigError(f"{source}: {error} (a list, such as claims, is set whole)") from None
     spec: StudySpec = OmegaConf.to_object(merged)
     spec.source = str(path.resolve())
     try:
@@ -311,6 +315,33 @@ def _check_budget(spec: StudySpec, where: str, budget: Budget) -> None:
     for key in ("frames", "top", "replications"):
         if getattr(f, key) < 1:
             raise ValueError(f"{where}.final.{key} must be >= 1, got {getattr(f, key)}")
+
+
+def _unknown_key(error: ConfigKeyError) -> str:
+    """The unknown key's full path, the valid keys beside it and the nearest one (found in
+    the schema: the merged config may not hold the key's parent yet)."""
+    full_key = str(error.full_key)
+    parent, _, key = full_key.rpartition(".")
+    schema: Any = StudySpec
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", parent):
+        schema = _unwrap(schema)
+        if typing.get_origin(schema) in (dict, list):
+            schema = typing.get_args(schema)[-1]
+        elif dataclasses.is_dataclass(schema):
+            schema = typing.get_type_hints(schema).get(part)
+    schema = _unwrap(schema)
+    valid = [f.name for f in dataclasses.fields(schema)] if dataclasses.is_dataclass(schema) else []
+    hint = difflib.get_close_matches(key, valid, n=1)
+    suggestion = f"; did you mean {(parent + '.' if parent else '') + hint[0]!r}?" if hint else ""
+    return f"unknown key {full_key!r}{suggestion} (valid keys here: {valid})"
+
+
+def _unwrap(schema: Any) -> Any:
+    """`X | None` to X."""
+    args = [a for a in typing.get_args(schema) if a is not type(None)]
+    if typing.get_origin(schema) in (typing.Union, type(int | None)) and len(args) == 1:
+        return args[0]
+    return schema
 
 
 def spec_to_dict(spec: StudySpec) -> dict[str, Any]:

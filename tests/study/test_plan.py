@@ -1,0 +1,98 @@
+"""The study plan: seeded sampling from the paper's search spaces, whole steps, fresh seeds."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexrl.study import load_spec
+from hexrl.study.plan import (
+    BASE,
+    Plan,
+    plan_final,
+    plan_search,
+    sample,
+    sample_configs,
+    whole_steps,
+)
+from hexrl.study.spec import SearchParam
+
+SPECS = Path(__file__).parents[2] / "configs" / "study"
+
+
+def test_a_spec_and_a_seed_give_the_same_configs():
+    spec = load_spec(SPECS / "open_loop.yaml", ["budget=paper"])
+    first = sample_configs(spec, "ppo", 5)
+    assert sample_configs(spec, "ppo", 5) == first
+    assert sample_configs(spec, "ppo", 3) == first[:3]  # more samples extend, not reshuffle
+    other = load_spec(SPECS / "open_loop.yaml", ["budget=paper", "seed=1"])
+    assert sample_configs(other, "ppo", 5) != first
+    assert sample_configs(spec, "random_search", 7) == [{}]  # no search space: the base only
+
+
+def test_ppo_samples_follow_the_papers_distributions():
+    spec = load_spec(SPECS / "open_loop.yaml", ["budget=paper"])
+    configs = sample_configs(spec, "ppo", 4000)
+    lr = np.array([c["algorithm.learning_rate"] for c in configs])
+    clip = np.array([c["algorithm.clip_epsilon"] for c in configs])
+    entropy = np.array([c["algorithm.entropy_coeff"] for c in configs])
+    batch = np.array([c["algorithm.frames_per_batch"] for c in configs])
+    assert lr.min() >= 5e-5 and lr.max() <= 1e-2
+    # Log-uniform: the median of the logs sits at the middle of the log range.
+    assert np.median(np.log(lr)) == pytest.approx((math.log(5e-5) + math.log(1e-2)) / 2, abs=0.1)
+    assert clip.min() >= 0.05 and clip.max() <= 0.4
+    assert (entropy == 0).mean() == pytest.approx(0.75, abs=0.03)
+    nonzero = entropy[entropy > 0]
+    assert nonzero.min() >= 1e-4 and nonzero.max() <= 1e-2
+    assert set(batch.tolist()) == {k * 1024 for k in range(2, 33)}
+    hidden = {tuple(c["algorithm.hidden"]) for c in configs}
+    assert len(hidden) == 8
+
+
+def test_sampled_batches_tie_the_envs_and_make_valid_run_configs():
+    spec = load_spec(
+        SPECS / "closed_loop.yaml", ["budget=paper", "budgets.paper.search.configs.ppo=6"]
+    )
+    runs = [r for r in plan_search(spec).runs if r.algorithm == "ppo"]
+    assert len(runs) == 6 * 3 and len({r.config_id for r in runs}) == 6
+    for run in runs:
+        config = run.config(Path("/tmp/study"))
+        batch = config.algorithm.frames_per_batch
+        assert batch in (16384, 32768, 65536) and config.env.num_envs == batch // 512
+        assert config.algorithm.learning_rate == run.params["algorithm.learning_rate"]
+        assert config.total_frames == whole_steps(533_000_000, batch, batch)
+        assert config.total_frames <= 533_000_000 < config.total_frames + batch
+        assert config.run_dir == f"/tmp/study/search/ppo/{run.config_id}/seed{run.seed}"
+        assert config.evaluation.every == config.log.elites_every == 20_000_000
+
+
+def test_the_final_phase_runs_fresh_seeds():
+    spec = load_spec(SPECS / "open_loop.yaml")
+    search = plan_search(spec)
+    plan = plan_final(spec, search, {"ppo": ["c001"], "map_elites": ["c000"]})
+    search_seeds = {r.seed for r in plan.phase("search")}
+    final = plan.phase("final")
+    assert {r.seed for r in final}.isdisjoint(search_seeds) and len(final) == 4
+    params = {r.config_id: r.params for r in search.runs if r.algorithm == "ppo"}
+    assert all(r.params == params["c001"] for r in final if r.algorithm == "ppo")
+    assert Plan.from_json(plan.to_json()).runs == plan.runs
+
+
+def test_laptop_runs_spend_whole_steps_up_to_the_same_horizon():
+    spec = load_spec(SPECS / "open_loop.yaml", ["budget=laptop"])
+    plan = plan_final(spec, plan_search(spec), {n: [BASE] for n in spec.algorithms})
+    frames = {r.algorithm: r.total_frames for r in plan.runs}
+    # MAP-Elites: 2 x 200 random genomes then generations of 200; PPO: batches of 32 Ki.
+    assert frames == {"map_elites": 2_997_000, "random_search": 2_997_000, "ppo": 91 * 32768}
+    assert sorted(r.seed for r in plan.runs if r.algorithm == "ppo") == list(range(10))
+
+
+def test_int_uniform_and_zero_probability():
+    rng = np.random.default_rng(0)
+    param = SearchParam(kind="int_uniform", low=2, high=4, unit=10)
+    assert {sample(param, rng) for _ in range(200)} == {20, 30, 40}
+    param = SearchParam(kind="uniform", low=1, high=2, zero_probability=1.0)
+    assert sample(param, rng) == 0.0

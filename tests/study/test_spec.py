@@ -1,0 +1,120 @@
+"""Study specs: the shipped ones load at every budget, bad input is a clear error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hexrl.config import ConfigError
+from hexrl.study import load_spec
+
+SPECS = Path(__file__).parents[2] / "configs" / "study"
+OPEN = SPECS / "open_loop.yaml"
+
+
+@pytest.mark.parametrize("budget", ["smoke", "laptop", "paper"])
+@pytest.mark.parametrize("name", ["open_loop", "closed_loop"])
+def test_shipped_specs_load_at_every_budget(name, budget):
+    spec = load_spec(SPECS / f"{name}.yaml", [f"budget={budget}"])
+    assert spec.name == name and spec.budget == budget
+    assert set(spec.algorithms) == {"map_elites", "ppo", "random_search"}
+    for algorithm in spec.algorithms:
+        base = spec.base_config(algorithm)
+        assert base.is_file() and base.parent.name == algorithm and base.stem == name
+
+
+def test_overrides_set_seed_budget_and_study_dir(tmp_path):
+    spec = load_spec(OPEN, ["budget=laptop", "seed=1", f"study_dir={tmp_path}"])
+    assert (spec.budget, spec.seed, spec.resolved_dir()) == ("laptop", 1, tmp_path)
+    assert load_spec(OPEN).resolved_dir() == Path("studies/open_loop-smoke")
+
+
+def _edited(tmp_path, old: str, new: str) -> Path:
+    text = OPEN.read_text()
+    assert old in text
+    path = tmp_path / "spec.yaml"
+    # Base configs are relative to the spec file: point them at the shipped ones.
+    path.write_text(text.replace(old, new).replace("config: ../", f"config: {SPECS.parent}/"))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "  ppo:\n    config:",
+            "  ppo:\n    confg: x\n    config:",
+            "unknown key 'algorithms.ppo.confg'; did you mean 'algorithms.ppo.config'?",
+        ),
+        ("  random_search:\n", "  random_serch:\n", "did you mean 'random_search'?"),
+        (
+            "{kind: uniform, low: 0.0, high: 0.5}",
+            "{kind: uniform, low: 0.5, high: 0.5}",
+            "algorithms.map_elites.search.algorithm.mutation_rate: the range [0.5, 0.5] is "
+            "empty or inverted",
+        ),
+        (
+            "{kind: log_uniform, low: 0.05, high: 0.4}",
+            "{kind: log_uniform, low: 0.4, high: 0.05}",
+            "the range [0.4, 0.05] is empty or inverted",
+        ),
+        (
+            "algorithm.bins: {kind: choice, values: [4, 5]}",
+            "algorithm.bins: {kind: choice}",
+            "algorithms.map_elites.search.algorithm.bins.values must list at least one option",
+        ),
+        ("{kind: uniform, low: 0.0", "{kind: uniformly, low: 0.0", "did you mean 'uniform'?"),
+        ("budget: smoke", "budget: tiny", "budget must be one of ['smoke', 'laptop', 'paper']"),
+    ],
+)
+def test_bad_specs_name_the_file_and_the_key(tmp_path, old, new, message):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(ConfigError) as error:
+        load_spec(path)
+    assert str(path) in str(error.value) and message in str(error.value)
+
+
+def test_a_typo_in_an_override_suggests_the_key():
+    with pytest.raises(ConfigError, match=r"override 'budgt=laptop'.*did you mean 'budget'"):
+        load_spec(OPEN, ["budgt=laptop"])
+
+
+def test_a_budget_smaller_than_one_step_is_an_error(tmp_path):
+    from hexrl.study.plan import plan_search
+
+    spec = load_spec(OPEN, ["budgets.smoke.search.frames=1000"])
+    with pytest.raises(
+        ConfigError,
+        match=r"budgets.smoke.search.frames is 1,000, smaller than "
+        r"one step of map_elites config c000 \(13,320 frames",
+    ):
+        plan_search(spec)
+    spec = load_spec(OPEN, ["budget=laptop", "budgets.laptop.final.frames=30000"])
+    from hexrl.study.plan import Plan, plan_final
+
+    with pytest.raises(
+        ConfigError,
+        match=r"smaller than one step of map_elites config base "
+        r"\(133,200 frames",
+    ):
+        plan_final(spec, Plan(), {"map_elites": ["base"]})
+
+
+def test_a_searched_config_that_fails_the_run_checks_is_an_error(tmp_path):
+    from hexrl.study.plan import plan_search
+
+    path = _edited(
+        tmp_path, "{kind: uniform, low: 0.0, high: 0.5}", "{kind: uniform, low: 1.5, high: 2.5}"
+    )
+    with pytest.raises(ConfigError, match=r"mutation_rate must be in \[0, 1\]"):
+        plan_search(load_spec(path))
+
+
+def test_final_best_needs_a_search_and_searchless_algorithms_take_one_config():
+    with pytest.raises(
+        ConfigError, match=r"final\.select is 'best' but budgets\.laptop has no search"
+    ):
+        load_spec(OPEN, ["budget=laptop", "budgets.laptop.final.select=best"])
+    with pytest.raises(ConfigError, match=r"algorithms\.random_search has no search space"):
+        load_spec(OPEN, ["budgets.smoke.search.configs.random_search=3"])

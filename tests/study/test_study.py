@@ -1,0 +1,210 @@
+"""Smoke studies end to end on a local Ray: runs, results, statistics, figures, report, a
+driver killed with SIGKILL and restarted, and the study's refusals."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from scipy import stats as st
+
+from hexrl.cli import main
+from hexrl.study.execute import TOKEN, study_lock
+
+SPECS = Path(__file__).parents[2] / "configs" / "study"
+OPEN = str(SPECS / "open_loop.yaml")
+pytestmark = pytest.mark.slow
+
+
+def _study(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    out = subprocess.run(
+        [sys.executable, "-m", "hexrl", "study", *args], capture_output=True, text=True
+    )
+    if check and out.returncode != 0:
+        raise AssertionError(f"hexrl study {args} failed:\n{out.stderr[-3000:]}")
+    return out
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory) -> Path:
+    """The open-loop smoke study, run once, uninterrupted."""
+    study_dir = tmp_path_factory.mktemp("smoke") / "open"
+    _study(OPEN, "budget=smoke", f"study_dir={study_dir}")
+    return study_dir
+
+
+def _files(run_dir: Path) -> dict[str, tuple[int, str]]:
+    return {
+        str(p.relative_to(run_dir)): (
+            p.stat().st_mtime_ns,
+            hashlib.sha256(p.read_bytes()).hexdigest(),
+        )
+        for p in sorted(run_dir.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_the_smoke_study_runs_every_phase_into_ordinary_run_directories(smoke, capsys):
+    plan = json.loads((smoke / "plan.json").read_text())
+    phases = {r["phase"] for r in plan["runs"]}
+    assert phases == {"search", "final"} and len(plan["runs"]) == 16
+    assert set(plan["selected"]) == {"map_elites", "ppo", "random_search"}
+    for run in plan["runs"]:
+        run_dir = smoke / run["run_dir"]
+        assert (
+            run["run_dir"]
+            == f"{run['phase']}/{run['algorithm']}/{run['config_id']}/seed{run['seed']}"
+        )
+        result = json.loads((run_dir / "result.json").read_text())
+        assert result["frames"] == run["total_frames"] and result["frames_per_second"] > 0
+        for name in ("config.yaml", "metrics.jsonl", "tensorboard", "checkpoints"):
+            assert (run_dir / name).exists(), (run_dir, name)
+    for stem in ("curves", "elites_above", "archive", "search"):
+        for suffix in (".png", ".svg"):
+            assert (smoke / "figures" / f"{stem}{suffix}").stat().st_size > 1000
+    report = (smoke / "report.md").read_text()
+    for heading in ("## Budget", "## Results at", "### Tests at equal frames",
+                    "## The paper's claims", "## Selected configs", "## Search",
+                    "## Seeds, versions, hardware"):  # fmt: skip
+        assert heading in report
+    assert "p = 0.00014" in report and "ray " in report
+    # A study's run is a run: evaluate replays its best policy.
+    elite = next(
+        r for r in plan["runs"] if r["phase"] == "final" and r["algorithm"] == "map_elites"
+    )
+    assert main(["evaluate", str(smoke / elite["run_dir"])]) == 0
+    result = json.loads((smoke / elite["run_dir"] / "result.json").read_text())
+    distance = float(capsys.readouterr().out.splitlines()[-1].split()[2])
+    assert distance == pytest.approx(result["metrics"]["train/best_distance"], abs=5e-4)
+
+
+def test_results_csv_gives_the_statistics_back_with_scipy(smoke):
+    stats = json.loads((smoke / "stats.json").read_text())
+    final = stats["phases"]["final"]
+    horizon = final["horizon"]
+    rows = list(csv.DictReader((smoke / "results.csv").open()))
+    assert list(rows[0]) == ["phase", "algorithm", "config_id", "overrides", "seed", "frames",
+                             "metric", "value"]  # fmt: skip
+
+    def at_horizon(algorithm: str, metric: str) -> list[float]:
+        config = final["algorithms"][algorithm]["config_id"]
+        last: dict[int, tuple[int, float]] = {}
+        for r in rows:
+            if (r["phase"], r["algorithm"], r["config_id"], r["metric"]) != (
+                "final",
+                algorithm,
+                config,
+                metric,
+            ) or int(r["frames"]) > horizon:
+                continue
+            seed, frames = int(r["seed"]), int(r["frames"])
+            if seed not in last or frames > last[seed][0]:
+                last[seed] = (frames, float(r["value"]))
+        return [last[s][1] for s in sorted(last)]
+
+    me = at_horizon("map_elites", "train/best_distance")
+    ppo = at_horizon("ppo", "train/distance_mean")
+    test = next(
+        t for t in final["tests"] if (t["a"], t["b"], t["view"]) == ("map_elites", "ppo", "paper")
+    )
+    assert test["summary_a"]["median"] == pytest.approx(float(st.scoreatpercentile(me, 50)))
+    assert test["wilcoxon"]["p"] == pytest.approx(st.wilcoxon(me, ppo).pvalue)
+    assert test["mann_whitney"]["p"] == pytest.approx(
+        st.mannwhitneyu(me, ppo, alternative="two-sided").pvalue
+    )
+    assert final["algorithms"]["map_elites"]["views"]["paper"]["horizon"]["values"] == me
+    assert any(r["metric"] == "run/train_seconds" for r in rows)
+
+
+def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_stats(
+    smoke, tmp_path
+):
+    study_dir = tmp_path / "killed"
+    args = [sys.executable, "-m", "hexrl", "study", OPEN, "budget=smoke", f"study_dir={study_dir}"]
+    driver = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3:
+        assert time.time() < deadline and driver.poll() is None, "no runs finished in time"
+        time.sleep(0.2)
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
+    token = json.loads((study_dir / "driver.json").read_text())["token"]
+    finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
+    assert len(finished) >= 3
+    _study(OPEN, "budget=smoke", f"study_dir={study_dir}")
+    for run_dir, files in finished.items():
+        assert _files(run_dir) == files, f"{run_dir} was touched again"
+    assert (study_dir / "stats.json").read_text() == (smoke / "stats.json").read_text()
+    left = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if f"{TOKEN}={token}".encode() in (proc / "environ").read_bytes().split(b"\0"):
+                left.append(proc.name)
+        except OSError:
+            continue
+    assert left == [], "processes of the killed driver's Ray are still running"
+    sessions = json.loads((study_dir / "sessions.json").read_text())
+    assert len(sessions) == 2 and all(s["end"] >= s["start"] for s in sessions)
+
+
+def test_the_closed_loop_smoke_study_counts_elites_above_ppos_median(tmp_path):
+    study_dir = tmp_path / "closed"
+    _study(str(SPECS / "closed_loop.yaml"), f"study_dir={study_dir}")
+    stats = json.loads((study_dir / "stats.json").read_text())
+    entry = stats["phases"]["final"]["elites_above"]["map_elites>ppo"]
+    assert len(entry["median"]) == len(entry["frames"]) == len(entry["threshold"])
+    assert all(m is None or m >= 0 for m in entry["median"])
+    report = (study_dir / "report.md").read_text()
+    assert "3 to 25 elites" in report and "p = 0.0006" in report
+
+
+def test_a_study_directory_holding_another_spec_is_refused(smoke):
+    before = (smoke / "spec.yaml").read_text()
+    out = _study(OPEN, "budget=smoke", "seed=1", f"study_dir={smoke}", check=False)
+    assert out.returncode == 2
+    assert f"{smoke} holds a different study (keys that differ: ['seed'])" in out.stderr
+    assert "to start anew, pass another study_dir" in out.stderr
+    assert (smoke / "spec.yaml").read_text() == before
+
+
+def test_two_drivers_on_one_study_refuse(smoke):
+    with study_lock(smoke):
+        out = _study(OPEN, "budget=smoke", f"study_dir={smoke}", check=False)
+    assert out.returncode == 2 and f"another driver (pid {os.getpid()})" in out.stderr
+
+
+def test_an_unreachable_ray_address_is_an_error_before_anything_is_written(tmp_path):
+    out = _study(
+        OPEN, f"study_dir={tmp_path / 'never'}", "--address", "ray://127.0.0.1:1", check=False
+    )
+    assert out.returncode == 2 and "cannot reach Ray at 'ray://127.0.0.1:1'" in out.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_compare_groups_runs_by_algorithm_and_needs_common_frames(smoke, capsys):
+    runs = sorted(str(p) for p in smoke.glob("final/*/*/seed*"))
+    assert main(["compare", *runs]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("at ") and "map_elites vs ppo: Wilcoxon n=2" in out
+    assert main(["compare", *runs, "--at", "100"]) == 2
+    assert "the runs have no common frames at 100" in capsys.readouterr().err
+    groups = [f"me={smoke}/final/map_elites/*", f"rs={smoke}/final/random_search/*"]
+    me_rs = [r for r in runs if "ppo" not in r]
+    assert main(["compare", *me_rs, "--group", groups[0], "--group", groups[1]]) == 0
+    assert "me vs rs" in capsys.readouterr().out
+
+
+def test_report_rewrites_the_same_statistics(smoke):
+    before = (smoke / "stats.json").read_text()
+    assert main(["report", str(smoke)]) == 0
+    assert (smoke / "stats.json").read_text() == before
+    assert math.isfinite(json.loads(before)["phases"]["final"]["horizon"])
