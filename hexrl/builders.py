@@ -46,6 +46,7 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
         "backend": config.backend,
         "reset_noise_scale": config.reset_noise_scale,
         "num_threads": config.num_threads,
+        "contact": config.contact,
         "seed": seed,
     }
     if config.device is not None:

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.envs.physics import available_backends
+from hexrl.envs.physics import CONTACTS, available_backends
 from hexrl.envs.task import CONTROLLERS
 
 
@@ -62,8 +62,12 @@ class EnvConfig:
     """The backend's device ("cpu", "cuda", "cuda:1"); None: its own default ("cpu" for
     "mujoco", "cuda" for "warp")."""
     reset_noise_scale: float | None = None
-    """U(-1, 1) times this is added to the joints at reset; None: the paper's (0.1 closed
-    loop, 0 open loop)."""
+    """U(-1, 1) times this is added to the joints at reset; None: 0.1 closed loop, 0 open
+    loop (the paper's PPO code's default; the paper's text states no reset noise)."""
+    contact: str = "any"
+    """What a leg's contact flag (and so the descriptor) counts: "any" contact of its lower
+    leg, as the lab's descriptor code and the shipped configs; "ground": only contacts with
+    the floor, as the paper's text words it."""
     num_threads: int | None = None
     """Physics threads of the "mujoco" backend; None: every core this process may use
     (and the only value "warp" takes)."""
@@ -76,6 +80,7 @@ class EnvConfig:
             )
         check_choice("controller", self.controller, CONTROLLERS)
         check_choice("backend", self.backend, available_backends())
+        check_choice("contact", self.contact, CONTACTS)
         _at_least("num_envs", self.num_envs, 1)
         _at_least("reset_noise_scale", self.reset_noise_scale, 0)
         _at_least("num_threads", self.num_threads, 1)

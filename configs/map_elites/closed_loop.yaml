@@ -6,7 +6,7 @@ total_frames: 1_598_599_800   # (24,001 + 2) x 200 x 333: the paper's full budge
 env:
   controller: closed_loop
   num_envs: 200               # the whole generation steps together
-  reset_noise_scale: 0.1      # the paper's closed-loop reset noise
+  reset_noise_scale: 0.1      # the PPO code's default (ppo_cpp); the paper states no reset noise
 algorithm:
   name: map_elites
   hidden: [4, 5]

@@ -8,7 +8,7 @@ total_frames: 1_598_599_800   # the closed-loop budget MAP-Elites gets: (24,001 
 env:
   controller: closed_loop
   num_envs: 64                # 64 x 512 steps: every batch holds >= 1.5 episodes of each env
-  reset_noise_scale: 0.1      # the paper's closed-loop reset noise
+  reset_noise_scale: 0.1      # the PPO code's default (ppo_cpp); the paper states no reset noise
 algorithm:
   name: ppo
   hidden: [5, 5]

@@ -1,4 +1,4 @@
-# Random search over open-loop MLPs (input: time modulo 1 s), the paper's baseline.
+# Random search over open-loop MLPs (input: time modulo 1 s); a control (the paper runs no random search).
 # Run:  hexrl train configs/random_search/open_loop.yaml [key=value ...]
 seed: 0
 total_frames: 20_000_000      # 300 generations of 200 policies x 333 frames

@@ -1,6 +1,6 @@
 """Learning algorithms, each an `Algorithm` that `hexrl.Trainer` runs.
 
-- `RandomSearch`: random policies, keep the best (the paper's baseline).
+- `RandomSearch`: random policies, keep the best (a control: the paper runs no random search).
 - `MAPElites`: the paper's quality-diversity algorithm, on a `GridArchive` of elites over
   the 6-D contact descriptor; `operators` holds its mutations, `picture` draws the archive.
 - `PPO`: the paper's reinforcement-learning algorithm, from TorchRL's collector, GAE and

@@ -1,4 +1,4 @@
-"""Random search: the baseline the paper's MAP-Elites and PPO must beat."""
+"""Random search: a control that MAP-Elites and PPO should beat (the paper runs none)."""
 
 from __future__ import annotations
 

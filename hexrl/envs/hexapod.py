@@ -25,12 +25,16 @@ class HexapodEnv(EnvBase):
         num_envs: N, the batch size.
         backend: the physics backend's registered name; see `hexrl.envs.available_backends`.
         reset_noise_scale: U(-1, 1) times this is added to the joint angles and velocities at
-            reset; default 0.1 closed loop, 0 open loop (the paper's).
+            reset; default 0.1 closed loop, 0 open loop (the paper's PPO code's default; the
+            paper's text states no reset noise, and its MAP-Elites code is not public).
         num_threads: threads of the "mujoco" backend's pool; default all cores this process
             may use ("warp" takes none).
         seed: seeds the reset noise; env i's episodes depend only on the seed and on i.
         device: the backend's device; default the backend's own ("cpu" for "mujoco", "cuda"
             for "warp", which also runs on "cpu").
+        contact: "any" (default): a leg's contact flag counts any contact of its lower leg, as
+            the lab's descriptor code does; "ground": only its contacts with the floor, as the
+            paper's text words it ("in contact with the ground").
 
     Keys (shapes for the batch `[N]`; all but `action` are written by `reset` and `step`):
         action: `[N, 18]` float32 joint commands in radians, clipped to [-1, 1].
@@ -38,7 +42,7 @@ class HexapodEnv(EnvBase):
             joint angles, radians, leg-major: leg k's yaw, pitch, knee at 3k, 3k+1, 3k+2).
         reward: `[N, 1]` float32 forward displacement of the torso in this step, metres.
         contact: `[N, 6]` bool, per leg, whether its lower segment (tibia or foot) touched
-            anything in this step.
+            anything (the floor only, with `contact="ground"`) in this step.
         descriptor: `[N, 6]` float32, per leg, the fraction of this episode's steps in contact;
             where `done` is set it is the episode's descriptor.
         distance: `[N, 1]` float32 metres walked along x since reset (the sum of the episode's
@@ -70,11 +74,16 @@ class HexapodEnv(EnvBase):
         num_threads: int | None = None,
         seed: int | None = None,
         device: str | torch.device | None = None,
+        contact: str = "any",
     ) -> None:
         check_positive_int("num_envs", num_envs)
         obs_dim = observation_dim(controller)
         where = {} if device is None else {"device": device}
-        physics = make_backend(backend, num_envs=num_envs, num_threads=num_threads, **where)
+        physics = make_backend(
+            backend, num_envs=num_envs, num_threads=num_threads, contact=contact, **where
+        )
+        self.contact_kind = contact
+        """What the contact flags (and so the descriptor) count: "any" or "ground"."""
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
         self.controller = controller
         self.backend_name = backend

@@ -45,6 +45,7 @@ class MujocoBackend(PhysicsBackend):
         num_threads: worker threads of the pool; default: the cores this process may use.
             Results do not depend on it: each env is simulated by one thread at a time.
         model_path: the MJCF file; default: the package's `hexapod.xml`.
+        contact: what the contact flags count, "any" or "ground" (`physics.CONTACTS`).
         device: must be "cpu".
 
     Examples:
@@ -62,6 +63,7 @@ class MujocoBackend(PhysicsBackend):
         *,
         num_threads: int | None = None,
         model_path: str | Path | None = None,
+        contact: str = "any",
         device: str | torch.device = "cpu",
     ) -> None:
         check_positive_int("num_envs", num_envs)
@@ -70,7 +72,7 @@ class MujocoBackend(PhysicsBackend):
         self.device = torch.device(device)
         if self.device.type != "cpu":
             raise ValueError(f"device must be 'cpu' for backend 'mujoco', got {device!r}")
-        self.model, self.num_substeps = load_model(model_path)
+        self.model, self.num_substeps = load_model(model_path, contact=contact)
         self.num_envs = num_envs
         self.num_threads = num_threads or available_cores()
         self._datas = [mujoco.MjData(self.model) for _ in range(self.num_threads)]

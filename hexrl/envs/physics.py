@@ -150,13 +150,33 @@ class PhysicsBackend(abc.ABC):
         """Frees threads or device memory; the backend can't be used afterwards."""
 
 
-def load_model(model_path: str | Path | None = None) -> tuple[mujoco.MjModel, int]:
+CONTACTS = ("any", "ground")
+"""What a leg's contact flag counts: "any" contact of its lower leg (tibia or foot) with
+anything, as the lab's descriptor code does (hexapod-facts §6.3, the configs' choice), or
+only its contacts with the "floor" geom, as the paper's text words it."""
+
+
+def load_model(
+    model_path: str | Path | None = None, *, contact: str = "any"
+) -> tuple[mujoco.MjModel, int]:
     """The MJCF model (default: `HEXAPOD_XML`) and its physics steps per control step.
 
+    Args:
+        model_path: the MJCF file.
+        contact: "any", or "ground": the model's contact sensors then count only contacts
+            with the geom named "floor" (the dynamics are the same).
+
     Raises:
-        ValueError: the model's timestep does not divide the 15 ms control period.
+        ValueError: the model's timestep does not divide the 15 ms control period, or an
+            unknown `contact`.
     """
-    model = mujoco.MjModel.from_xml_path(str(model_path or HEXAPOD_XML))
+    check_choice("contact", contact, CONTACTS)
+    spec = mujoco.MjSpec.from_file(str(model_path or HEXAPOD_XML))
+    if contact == "ground":
+        for sensor in spec.sensors:
+            if sensor.type == mujoco.mjtSensor.mjSENS_CONTACT:
+                sensor.reftype, sensor.refname = mujoco.mjtObj.mjOBJ_GEOM, "floor"
+    model = spec.compile()
     substeps = CONTROL_DT / model.opt.timestep
     if abs(substeps - round(substeps)) > 1e-9:
         raise ValueError(

@@ -26,7 +26,8 @@ CONTROLLERS = ("open_loop", "closed_loop")
 EPISODE_STEPS = 333
 """Control steps per episode: 5 s at 15 ms, as the paper counts frames."""
 DEFAULT_RESET_NOISE = {"open_loop": 0.0, "closed_loop": 0.1}
-"""The paper's reset noise scale per controller (ppo_cpp `--rn`, hexapod-facts §3)."""
+"""The reset noise scale per controller: the paper's PPO code's default (ppo_cpp `--rn`,
+hexapod-facts §3); the paper's text states none, its MAP-Elites code is not public."""
 _CONTROL_MS, _PERIOD_MS = 15, 1000
 _SIGNS = [-1.0, 1.0, -1.0] * NUM_LEGS
 

@@ -186,6 +186,7 @@ class WarpBackend(PhysicsBackend):
         num_envs: N, the number of worlds stepped together.
         device: "cuda", "cuda:K" or "cpu".
         model_path: the MJCF file; default: the package's `hexapod.xml`.
+        contact: what the contact flags count, "any" or "ground" (`physics.CONTACTS`).
         num_threads: must be None (Warp schedules its own threads); accepted so that
             `HexapodEnv` builds every backend alike.
         nconmax: contacts allocated per world, in one pool of `nconmax * N` that all worlds
@@ -221,6 +222,7 @@ class WarpBackend(PhysicsBackend):
         *,
         device: str | torch.device = "cuda",
         model_path: str | Path | None = None,
+        contact: str = "any",
         num_threads: int | None = None,
         nconmax: int = 64,
         njmax: int = 192,
@@ -244,7 +246,7 @@ class WarpBackend(PhysicsBackend):
         if self.device.type == "cuda" and self.device.index is None:
             self.device = torch.device("cuda", torch.cuda.current_device())
         self.warp_device = wp.device_from_torch(self.device)
-        self.mj_model, self.num_substeps = load_model(model_path)
+        self.mj_model, self.num_substeps = load_model(model_path, contact=contact)
         self.num_envs = num_envs
         self.nconmax, self.njmax, self.use_graph = nconmax, njmax, use_graph
         # MuJoCo's C engine collides boxes with its box-box routine; MuJoCo Warp uses GJK/EPA

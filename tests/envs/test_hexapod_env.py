@@ -217,3 +217,19 @@ def test_fast_path_refuses_bad_action_batches(make_hexapod):
         env.run_open_loop(torch.zeros(1, 334, 18))
     with pytest.raises(ValueError, match="action must be finite"):
         env.run_open_loop(torch.full((1, 5, 18), float("nan")))
+
+
+def test_ground_only_contact_changes_the_flags_not_the_physics(make_hexapod):
+    from hexrl.envs import random_gaits
+
+    gaits = random_gaits(8, 0)
+    anything = make_hexapod(controller="open_loop", num_envs=8).run_open_loop(gaits)
+    ground = make_hexapod(controller="open_loop", num_envs=8, contact="ground").run_open_loop(gaits)
+    assert torch.equal(anything["distance"], ground["distance"])
+    # Ground contacts are some of all contacts; these gaits also touch other bodies.
+    assert (ground["descriptor"] <= anything["descriptor"]).all()
+    assert (ground["descriptor"] < anything["descriptor"]).any()
+    with pytest.raises(
+        ValueError, match=r"contact must be one of \['any', 'ground'\], got 'floor'"
+    ):
+        make_hexapod(contact="floor")
