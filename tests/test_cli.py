@@ -45,7 +45,13 @@ def test_bad_arguments_exit_non_zero_with_a_message():
 
 @pytest.mark.parametrize(
     "argv",
-    [["--help"], *([c, "--help"] for c in ("demo", "train", "evaluate", "export", "info"))],
+    [
+        ["--help"],
+        *(
+            [c, "--help"]
+            for c in ("demo", "train", "evaluate", "export", "info", "study", "report", "compare")
+        ),
+    ],
 )
 def test_help_exits_zero(argv):
     with pytest.raises(SystemExit) as exit_info:
