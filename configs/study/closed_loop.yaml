@@ -76,14 +76,16 @@ budgets:
       ppo: [algorithm.frames_per_batch=2048, env.num_envs=16, algorithm.num_epochs=2]
   laptop:
     note: >-
-      About an hour on 2 cores: the paper's selected configs (its Table 1) with 10 seeds each
-      at 1 M frames per run (the paper: 20 seeds at 1.6 B, after 50 configs x 3 seeds at
-      533 M per algorithm, which does not fit here).
-    final: {frames: 999_000, select: base, replications: 10}
+      The paper's selected configs (its Table 1) with 10 seeds each at 2 M frames per run
+      (the paper: 20 seeds at 1.6 B, after 50 configs x 3 seeds at 533 M per algorithm, which
+      does not fit here). The dry run's first-steps speeds put it at about 40 minutes on 2
+      cores; evolved closed-loop gaits make more contacts and run slower than random ones.
+    final: {frames: 1_998_000, select: base, replications: 10}
     log_every: 333_000
-    checkpoint_every: 333_000
+    checkpoint_every: 666_000
   paper:
-    note: The paper's counts (§4.2).
+    note: >-
+      The paper's counts (§4.2): about 2,800 hours of this 2-core machine by the dry run.
     search:
       frames: 533_000_000
       configs: {map_elites: 50, ppo: 50, random_search: 1}

@@ -83,7 +83,8 @@ budgets:
     log_every: 333_000
     checkpoint_every: 999_000
   paper:
-    note: The paper's counts (§4.1). About 1.3 years of this 2-core machine.
+    note: >-
+      The paper's counts (§4.1): about 2,500 hours of this 2-core machine by the dry run.
     search:
       frames: 75_000_000
       configs: {map_elites: 220, ppo: 370, random_search: 1}

@@ -14,7 +14,9 @@ PROBE_SECONDS = 3.0
 
 def measure_speed(spec: StudySpec, algorithm: str, threads: int) -> float:
     """Frames/s of an algorithm's base config (with the budget's overrides) on `threads`
-    physics threads: whole steps until `PROBE_SECONDS` have passed."""
+    physics threads: one step to warm up (buffers, the random start), then whole steps until
+    `PROBE_SECONDS` have passed. Early steps: later ones may run slower or faster as the
+    gaits change their contacts."""
     import torch
 
     from hexrl.builders import build_algorithm
@@ -26,12 +28,15 @@ def measure_speed(spec: StudySpec, algorithm: str, threads: int) -> float:
         config.env.num_threads = threads
     torch.set_num_threads(1)
     algo = build_algorithm(config)
+    algo.set_seed(spec.seed)
+    algo.step()
+    warm = algo.frames
     start = time.perf_counter()
     while time.perf_counter() - start < PROBE_SECONDS:
         algo.step()
     seconds = time.perf_counter() - start
     algo.env.close(raise_if_closed=False)
-    return algo.frames / seconds
+    return (algo.frames - warm) / seconds
 
 
 def format_plan(spec: StudySpec, *, cores: int | None = None) -> str:
@@ -47,7 +52,7 @@ def format_plan(spec: StudySpec, *, cores: int | None = None) -> str:
         f"study {spec.name!r}, budget {spec.budget!r} ({Path(spec.source).name}), "
         f"seed {spec.seed}, into {spec.resolved_dir()}",
         f"{parallel} runs at once ({cores} cores, {budget.threads_per_run} thread(s) per "
-        "run); speeds: each base config measured for a few seconds now",
+        "run); speeds: each base config's first steps, measured now",
         f"{'phase':<8} {'algorithm':<14} {'runs':>6} {'frames':>17} {'frames/s':>9} "
         f"{'run-hours':>10}",
     ]
