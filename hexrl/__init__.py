@@ -2,11 +2,13 @@
 
 - `hexrl.make_env` builds environments; `hexrl.envs` holds the hexapod, its Gymnasium
   registration ("hexrl/Hexapod-v0") and the physics backends.
-- `hexrl.algorithms` holds the algorithms (`RandomSearch`), `hexrl.policies` the MLP policies
-  over flat parameters.
+- `hexrl.algorithms` holds the algorithms (`RandomSearch`, `MAPElites`, `PPO`),
+  `hexrl.policies` the MLP policies over flat parameters.
 - `hexrl.Trainer` runs an algorithm with `hexrl.hooks` (TensorBoard, metrics file, progress
   bar, checkpoints, evaluation, early stopping) and resumes it exactly.
 - `hexrl.config` reads YAML run configs; `hexrl.builders` turns them into trainers.
+- `hexrl.study` runs the paper's study (search, replications, statistics, figures, report)
+  on Ray.
 """
 
 from hexrl import algorithms, envs, hooks, policies

@@ -238,15 +238,22 @@ def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[s
         from hexrl.envs.mujoco_backend import available_cores
 
         token = uuid.uuid4().hex
-        os.environ[TOKEN] = token  # inherited by every process the local Ray starts
         info = {"pid": os.getpid(), "token": token, "address": None}
         write_atomic(study_dir / "driver.json", lambda f: f.write(json.dumps(info).encode()))
-        ray.init(
-            num_cpus=cores or available_cores(),
-            include_dashboard=False,
-            log_to_driver=False,
-            configure_logging=False,
-        )
+        before = os.environ.get(TOKEN)
+        os.environ[TOKEN] = token  # inherited by the processes ray.init starts, and theirs
+        try:
+            ray.init(
+                num_cpus=cores or available_cores(),
+                include_dashboard=False,
+                log_to_driver=False,
+                configure_logging=False,
+            )
+        finally:  # the driver's own later children are not the local Ray's
+            if before is None:
+                del os.environ[TOKEN]
+            else:
+                os.environ[TOKEN] = before
     else:
         try:
             ray.init(address=address, log_to_driver=False, configure_logging=False)
@@ -283,6 +290,7 @@ class Recorder:
         self.alive()
         self.log = (study_dir / "study.log").open("a")
         self.total_runs, self.done_runs = total_runs, done_runs
+        self._started, self._session_frames = time.time(), 0
         self.bar = tqdm(
             total=total_frames,
             initial=done_frames,
@@ -313,12 +321,16 @@ class Recorder:
     def finished(self, run: Run, result: dict[str, Any]) -> None:
         self.done_runs += 1
         self._done_frames += result["frames"]
+        self._session_frames += result["frames"] - result["resumed_at"]
         self._postfix()
         fps = result["frames_per_second"] or 0
+        rate = self._session_frames / max(time.time() - self._started, 1e-9)
+        left = max(0, self.bar.total - self._done_frames)
+        eta = time.strftime("%H:%M:%S", time.gmtime(left / rate)) if rate > 0 else "unknown"
         self.write(
             f"done {self.done_runs}/{self.total_runs} {run.id}: {result['frames']:,} frames, "
             f"{result['train_seconds']:.1f} s training, {fps:,.0f} frames/s; "
-            f"study frames {self._done_frames:,}/{self.bar.total:,}"
+            f"study frames {self._done_frames:,}/{self.bar.total:,}, ETA {eta}"
         )
 
     def close(self) -> None:
