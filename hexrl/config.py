@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import typing
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -342,9 +342,31 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> RunConfig:
         ConfigError: the file is missing or not YAML, an override is not `key=value`, a key
             is unknown, a value has the wrong type or is out of range.
     """
+
+    def shorthand(item: str) -> str:
+        key, _, value = item.partition("=")
+        return f"env.name={value}" if key.strip() == "env" else item
+
+    return _validate(read_layers(path, overrides, what="config file", rewrite=shorthand))
+
+
+def read_layers(
+    path: str | Path,
+    overrides: Sequence[str] = (),
+    *,
+    what: str = "config file",
+    rewrite: Callable[[str], str] | None = None,
+) -> list[tuple[str, dict[str, Any]]]:
+    """A YAML file and `key=value` overrides as `(source, data)` layers to merge in order;
+    `rewrite` may turn an override into another dotted one first (e.g. a shorthand).
+
+    Raises:
+        ConfigError: the file is missing, not YAML or not a mapping, or an override is not
+            `key=value`.
+    """
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
+        raise ConfigError(f"{what} {path} does not exist")
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as error:
@@ -355,15 +377,14 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> RunConfig:
     for item in overrides:
         if "=" not in item or item.startswith("="):
             raise ConfigError(f"override {item!r} must look like key=value, e.g. seed=3")
-        key, _, value = item.partition("=")
-        dotted = f"env.name={value}" if key.strip() == "env" else item
+        dotted = rewrite(item) if rewrite is not None else item
         try:
             layers.append(
                 (f"override {item!r}", OmegaConf.to_container(OmegaConf.from_dotlist([dotted])))
             )
         except OmegaConfBaseException as error:
             raise ConfigError(f"override {item!r}: {first_line(error)}") from error
-    return _validate(layers)
+    return layers
 
 
 def config_from_dict(data: dict[str, Any], source: str = "config") -> RunConfig:

@@ -36,23 +36,7 @@ def curves(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final
             if view not in entry["views"]:
                 continue
             v = entry["views"][view]
-            frames = [f / 1e6 for f in v["frames"]]
-            median = [_nan(x) for x in v["median"]]
-            ax.plot(
-                frames,
-                median,
-                color=_colour(name),
-                lw=2,
-                label=f"{labels[name]} ({v['metric']}, n={max(v['n'])})",
-            )
-            ax.fill_between(
-                frames,
-                [_nan(x) for x in v["q1"]],
-                [_nan(x) for x in v["q3"]],
-                color=_colour(name),
-                alpha=0.25,
-                lw=0,
-            )
+            _band(ax, v, _colour(name), f"{labels[name]} ({v['metric']}, n={max(v['n'])})")
         ax.set_xlabel("frames (millions)")
         ax.set_ylabel("distance walked in 5 s (m)")
         ax.set_title(VIEW_TITLES[view], fontsize=9)
@@ -72,23 +56,8 @@ def elites_above(
     fig = Figure(figsize=(6.0, 4.2), layout="constrained")
     ax = fig.subplots()
     for entry in entries.values():
-        frames = [f / 1e6 for f in entry["frames"]]
-        colour = _colour(entry["b"])
-        ax.plot(
-            frames,
-            [_nan(x) for x in entry["median"]],
-            color=colour,
-            lw=2,
-            label=f"{labels[entry['a']]} elites above {labels[entry['b']]}'s median",
-        )
-        ax.fill_between(
-            frames,
-            [_nan(x) for x in entry["q1"]],
-            [_nan(x) for x in entry["q3"]],
-            color=colour,
-            alpha=0.25,
-            lw=0,
-        )
+        label = f"{labels[entry['a']]} elites above {labels[entry['b']]}'s median"
+        _band(ax, entry, _colour(entry["b"]), label)
     ax.set_xlabel("frames (millions)")
     ax.set_ylabel("elites")
     ax.set_yscale("symlog", linthresh=10)
@@ -147,6 +116,14 @@ def save(fig: Figure, stem: Path) -> list[Path]:
         )
         paths.append(path)
     return paths
+
+
+def _band(ax, series: dict[str, Any], colour: str, label: str) -> None:
+    """A median line and its inter-quartile band against frames (millions)."""
+    frames = [f / 1e6 for f in series["frames"]]
+    ax.plot(frames, [_nan(x) for x in series["median"]], color=colour, lw=2, label=label)
+    q1, q3 = [_nan(x) for x in series["q1"]], [_nan(x) for x in series["q3"]]
+    ax.fill_between(frames, q1, q3, color=colour, alpha=0.25, lw=0)
 
 
 def _nan(x: float | None) -> float:

@@ -19,12 +19,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line
+from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line, read_layers
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
 CLAIMS = ("greater", "narrower", "first_above", "elites_above")
@@ -219,25 +218,8 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
             unknown algorithm or is smaller than one step of a run.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"study spec {path} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path} is not valid YAML: {error}") from error
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path} must hold a mapping of keys, got {type(data).__name__}")
+    layers = read_layers(path, overrides, what="study spec")
     merged: DictConfig = OmegaConf.structured(StudySpec)
-    layers = [(str(path), data)]
-    for item in overrides:
-        if "=" not in item or item.startswith("="):
-            raise ConfigError(f"override {item!r} must look like key=value, e.g. budget=laptop")
-        try:
-            layers.append(
-                (f"override {item!r}", OmegaConf.to_container(OmegaConf.from_dotlist([item])))
-            )
-        except OmegaConfBaseException as error:
-            raise ConfigError(f"override {item!r}: {first_line(error)}") from error
     for source, layer in layers:
         try:
             merged = OmegaConf.merge(merged, _integral_floats_to_int(layer, StudySpec))

@@ -131,6 +131,13 @@ def compare(a: list[float], b: list[float], *, seed: int = 0) -> dict[str, Any]:
     }
 
 
+def _series(grid: list[int], values: list[list[float]]) -> dict[str, list]:
+    """Median, quartiles and n across runs at each grid frame (`values[i]`: the runs' values
+    at `grid[i]`)."""
+    points = [summary(v) for v in values]
+    return {"frames": grid, **{k: [p[k] for p in points] for k in ("median", "q1", "q3", "n")}}
+
+
 def _metric(spec: StudySpec, algorithm: str, view: str) -> str | None:
     metrics = spec.algorithms[algorithm].metrics
     return metrics.paper if view == "paper" else metrics.evaluated
@@ -174,15 +181,10 @@ def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict
             metric = _metric(spec, name, view)
             if metric is None or not any(metric in r.series for r in runs):
                 continue
-            points = [summary([r.value_at(metric, f) for r in runs]) for f in grid]
             at_first = [r.first(metric) for r in runs]
             entry["views"][view] = {
                 "metric": metric,
-                "frames": grid,
-                "median": [p["median"] for p in points],
-                "q1": [p["q1"] for p in points],
-                "q3": [p["q3"] for p in points],
-                "n": [p["n"] for p in points],
+                **_series(grid, [[r.value_at(metric, f) for r in runs] for f in grid]),
                 "horizon": {
                     **summary([r.value_at(metric, horizon) for r in runs]),
                     "values": [r.value_at(metric, horizon) for r in runs],
@@ -225,17 +227,8 @@ def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict
                     row.append(
                         math.nan if fitness is None or math.isnan(t) else float((fitness > t).sum())
                     )
-                counts.append(summary(row))
-            elites[f"{a}>{b}"] = {
-                "a": a,
-                "b": b,
-                "frames": grid,
-                "threshold": threshold,
-                "median": [c["median"] for c in counts],
-                "q1": [c["q1"] for c in counts],
-                "q3": [c["q3"] for c in counts],
-                "n": [c["n"] for c in counts],
-            }
+                counts.append(row)
+            elites[f"{a}>{b}"] = {"a": a, "b": b, "threshold": threshold, **_series(grid, counts)}
     return {
         "horizon": horizon,
         "grid": grid,
