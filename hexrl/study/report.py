@@ -149,22 +149,24 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
         if flip:
             ma, mb = mb, ma
         w, u = test["wilcoxon"]["p"], test["mann_whitney"]["p"]
+        metric_a, metric_b = (
+            (test["metric_b"], test["metric_a"]) if flip else (test["metric_a"], test["metric_b"])
+        )
         numbers = (
-            f"{a} {_f(ma['median'])} m vs {b} {_f(mb['median'])} m (medians, n = "
+            f"{a} {_f(ma['median'])} m (`{metric_a}`) vs {b} {_f(mb['median'])} m "
+            f"(`{metric_b}`) at {horizon:,} frames (medians, n = "
             f"{ma['n']} and {mb['n']}; Wilcoxon p = {_p(w)}, Mann-Whitney p = {_p(u)})"
         )
         if w is None or u is None:
             return f"Not testable: too few finished runs ({numbers})."
-        if w >= ALPHA and u >= ALPHA:
-            why = (
-                " n is too small for p < 0.05"
-                if max(test["wilcoxon"]["min_p"] or 1, test["mann_whitney"]["min_p"] or 1) >= ALPHA
-                else ""
-            )
+        smallest = min(test["wilcoxon"]["min_p"] or 1, test["mann_whitney"]["min_p"] or 1)
+        if smallest >= ALPHA:
             return (
-                f"Not supported at this budget: no significant difference, {numbers}"
-                f"{'; ' + why.strip() if why else ''}.{reach}"
+                f"Not testable at this budget: with these n no p-value can fall below {ALPHA} "
+                f"(the smallest possible is {smallest:.2g}); {numbers}.{reach}"
             )
+        if w >= ALPHA and u >= ALPHA:
+            return f"Not supported at this budget: no significant difference, {numbers}.{reach}"
         if ma["median"] > mb["median"]:
             return f"Supported at this budget: {numbers}.{reach}"
         return f"Contradicted at this budget: {b} is ahead, {numbers}.{reach}"
@@ -178,7 +180,8 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
         word = "Supported" if ia < ib else "Contradicted"
         return (
             f"{word} at this budget: the inter-quartile range across seeds is {ia:.3f} m for "
-            f"{a} and {ib:.3f} m for {b} (a description, not a test).{reach}"
+            f"{a} (`{va['metric']}`) and {ib:.3f} m for {b} (`{vb['metric']}`) at {horizon:,} "
+            f"frames (a description, not a test).{reach}"
         )
     if claim.kind == "first_above":
         view = algorithms[claim.a]["views"].get(claim.metric)
@@ -188,7 +191,8 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
         at = sorted(set(first["frames"]))
         word = "Supported" if first["median"] > claim.threshold else "Contradicted"
         return (
-            f"{word}: the first logged best of {a} (at {', '.join(f'{f:,}' for f in at)} frames) "
+            f"{word}: the first logged `{view['metric']}` of {a} "
+            f"(at {', '.join(f'{f:,}' for f in at)} frames) "
             f"has median {_f(first['median'])} m (quartiles {_f(first['q1'])}-"
             f"{_f(first['q3'])}, n = {first['n']}) against the paper's {claim.threshold} m."
         )
