@@ -106,7 +106,9 @@ def _f(x: float | None, digits: int = 3) -> str:
 
 
 def _value(v: Any) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(list(v)) if not isinstance(v, str | int) and hasattr(v, "__iter__") else str(v)
 
 
 def _p(x: float | None) -> str:
@@ -178,10 +180,12 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
         ia = va["horizon"]["q3"] - va["horizon"]["q1"]
         ib = vb["horizon"]["q3"] - vb["horizon"]["q1"]
         word = "Supported" if ia < ib else "Contradicted"
+        ra, rb = ia / abs(va["horizon"]["median"] or 1), ib / abs(vb["horizon"]["median"] or 1)
         return (
             f"{word} at this budget: the inter-quartile range across seeds is {ia:.3f} m for "
             f"{a} (`{va['metric']}`) and {ib:.3f} m for {b} (`{vb['metric']}`) at {horizon:,} "
-            f"frames (a description, not a test).{reach}"
+            f"frames, {ra:.2f} and {rb:.2f} of their medians (a description, not a test)."
+            f"{reach}"
         )
     if claim.kind == "first_above":
         view = algorithms[claim.a]["views"].get(claim.metric)
@@ -293,7 +297,7 @@ def render(
         }
         for key, path in made.items():
             lines += [f"![{key}]({path})", "", captions[key], ""]
-    lines += _table1(spec, stats, labels)
+    lines += _table1(spec, stats, labels, records, study_dir)
     lines += _search_lines(stats, labels)
     lines += _environment_lines(spec, records)
     return "\n".join(lines) + "\n"
@@ -352,19 +356,45 @@ def _driver_sessions(study_dir: Path) -> list[tuple[float, float]]:
     return [(s["start"], s["end"]) for s in json.loads(path.read_text())]
 
 
-def _table1(spec: StudySpec, stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
-    """The selected configs (the paper's Table 1)."""
-    lines = ["## Selected configs (the paper's Table 1)", ""]
+def _table1(
+    spec: StudySpec,
+    stats: dict[str, Any],
+    labels: dict[str, str],
+    records: list[RunRecord],
+    study_dir: Path,
+) -> list[str]:
+    """The selected configs (the paper's Table 1): the searched keys' values (every
+    algorithm key for an algorithm without a search), read from a run's resolved config."""
+    import yaml
+    from omegaconf import OmegaConf
+
     final = stats["phases"].get("final")
     if final is None:
         return []
-    lines += ["| algorithm | config | base config | sampled values |", "|---|---|---|---|"]
+    lines = [
+        "## Selected configs (the paper's Table 1)",
+        "",
+        "| algorithm | config | base config | values |",
+        "|---|---|---|---|",
+    ]
     for name, entry in final["algorithms"].items():
-        params = ", ".join(f"`{k}` = {_value(v)}" for k, v in entry["params"].items())
-        params = params or "(the base)"
+        run = next(
+            r
+            for r in records
+            if r.run.phase == "final"
+            and r.run.algorithm == name
+            and r.run.config_id == entry["config_id"]
+        )
+        config = OmegaConf.create(
+            yaml.safe_load((study_dir / run.run.run_dir / "config.yaml").read_text())
+        )
+        keys = list(spec.algorithms[name].search) or [
+            f"algorithm.{k}" for k in config.algorithm if k != "name"
+        ]
+        values = ", ".join(f"`{k}` = {_value(OmegaConf.select(config, k))}" for k in keys)
         lines.append(
             f"| {labels[name]} | {entry['config_id']} | "
-            f"`{spec.algorithms[name].config}` | {params} |"
+            f"`{spec.algorithms[name].config}` | {values} |"
         )
     return [*lines, ""]
 
