@@ -423,7 +423,7 @@ def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
         try:
             merged = OmegaConf.merge(merged, data)
         except ConfigKeyError as error:
-            raise ConfigError(f"{source}: {unknown_key_message(error, merged)}") from None
+            raise ConfigError(f"{source}: {_unknown_key(error, merged)}") from None
         except OmegaConfBaseException as error:
             raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
     where = " + ".join(source for source, data in layers if data)
@@ -444,7 +444,7 @@ def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
     return config
 
 
-def unknown_key_message(error: ConfigKeyError, merged: DictConfig) -> str:
+def _unknown_key(error: ConfigKeyError, merged: DictConfig) -> str:
     full_key = str(error.full_key)
     parent, _, key = full_key.rpartition(".")
     node = OmegaConf.select(merged, parent) if parent else merged

@@ -56,7 +56,9 @@ def archive_image(archive: GridArchive, cell_pixels: int = 4) -> torch.Tensor:
 
 
 def archive_figure(archive: GridArchive, *, title: str = ""):
-    """The picture with a colour bar (metres), as a matplotlib `Figure`."""
+    """The picture with a colour bar (metres), as a matplotlib `Figure` (no pyplot, so no
+    display or global state is involved)."""
+    from matplotlib import cm, colors
     from matplotlib.figure import Figure
 
     image = archive_image(archive).permute(1, 2, 0).numpy()
@@ -70,8 +72,6 @@ def archive_figure(archive: GridArchive, *, title: str = ""):
     ax.set_xticks([]), ax.set_yticks([])
     ax.set_xlabel("legs 1, 3, 5: outer, middle, inner columns")
     ax.set_ylabel("legs 0, 2, 4: outer, middle, inner rows")
-    from matplotlib import cm, colors
-
     mappable = cm.ScalarMappable(colors.Normalize(low, high), cmap="viridis")
     fig.colorbar(mappable, ax=ax, label="distance (m)")
     ax.set_title(title or f"{archive.num_elites} elites, coverage {archive.coverage:.1%}")

@@ -169,6 +169,11 @@ def _make_run(
     ]
     base = str(spec.base_config(algorithm))
     probe = load_config(base, overrides)
+    if probe.env.controller != spec.controller:
+        raise ConfigError(
+            f"{spec.source}: algorithms.{algorithm}.config {base} runs controller "
+            f"{probe.env.controller!r}, the study's is {spec.controller!r}"
+        )
     if probe.env.backend == "mujoco":
         overrides.append(f"env.num_threads={budget.threads_per_run}")
     first, each = step_frames(probe)

@@ -118,3 +118,13 @@ def test_final_best_needs_a_search_and_searchless_algorithms_take_one_config():
         load_spec(OPEN, ["budget=laptop", "budgets.laptop.final.select=best"])
     with pytest.raises(ConfigError, match=r"algorithms\.random_search has no search space"):
         load_spec(OPEN, ["budgets.smoke.search.configs.random_search=3"])
+
+
+def test_a_base_config_of_the_other_controller_is_an_error(tmp_path):
+    from hexrl.study.plan import plan_search
+
+    path = _edited(tmp_path, "config: ../ppo/open_loop.yaml", "config: ../ppo/closed_loop.yaml")
+    with pytest.raises(
+        ConfigError, match="runs controller 'closed_loop', the study's is 'open_loop'"
+    ):
+        plan_search(load_spec(path))
