@@ -68,7 +68,7 @@ budgets:
       configs: {map_elites: 2, ppo: 2, random_search: 1}
       replications: {map_elites: 2, ppo: 2, random_search: 2}
     final: {frames: 30_000, select: best, top: 1, replications: 2}
-    log_every: 10_000
+    log_every: 13_320             # 2 generations of 20
     checkpoint_every: 10_000
     overrides:
       map_elites: [algorithm.batch_size=20, env.num_envs=20]
@@ -81,7 +81,7 @@ budgets:
       does not fit here). The dry run's first-steps speeds put it at about 40 minutes on 2
       cores; evolved closed-loop gaits make more contacts and run slower than random ones.
     final: {frames: 1_998_000, select: base, replications: 10}
-    log_every: 333_000
+    log_every: 333_000            # 5 generations of 200
     checkpoint_every: 666_000
   paper:
     note: >-
@@ -91,5 +91,5 @@ budgets:
       configs: {map_elites: 50, ppo: 50, random_search: 1}
       replications: {map_elites: 3, ppo: 3, random_search: 3}
     final: {frames: 1_598_599_800, select: best, top: 1, replications: 20}
-    log_every: 20_000_000
+    log_every: 19_980_000         # 300 generations of 200
     checkpoint_every: 20_000_000

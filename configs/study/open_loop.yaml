@@ -67,7 +67,7 @@ budgets:
       configs: {map_elites: 2, ppo: 2, random_search: 1}
       replications: {map_elites: 2, ppo: 2, random_search: 2}
     final: {frames: 30_000, select: best, top: 1, replications: 2}
-    log_every: 10_000
+    log_every: 13_320             # 2 generations of 20
     checkpoint_every: 10_000
     overrides:
       map_elites: [algorithm.batch_size=20, env.num_envs=20]
@@ -80,7 +80,7 @@ budgets:
       220 MAP-Elites configs at 75 M, which does not fit here). PPO runs whole batches of
       32 Ki frames up to the horizon (2,981,888 frames), the others whole generations of 200.
     final: {frames: 2_997_000, select: base, replications: 10}
-    log_every: 333_000
+    log_every: 333_000            # 5 generations of 200
     checkpoint_every: 999_000
   paper:
     note: >-
@@ -90,5 +90,5 @@ budgets:
       configs: {map_elites: 220, ppo: 370, random_search: 1}
       replications: {map_elites: 3, ppo: 4, random_search: 3}
     final: {frames: 255_000_000, select: best, top: 4, replications: 20}
-    log_every: 5_000_000
+    log_every: 4_995_000          # 75 generations of 200
     checkpoint_every: 10_000_000

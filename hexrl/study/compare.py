@@ -84,6 +84,14 @@ def compare_runs(
     last = min(int(r.series[r.metric][0][-1]) for rs in records.values() for r in rs)
     if at is None:
         at = last
+    if at > last:
+        early = min(
+            (r for rs in records.values() for r in rs), key=lambda r: int(r.series[r.metric][0][-1])
+        )
+        raise ValueError(
+            f"--at {at:,} is past the end of {early.run.run_dir}, which logs {early.metric} up "
+            f"to {last:,} frames; the runs share frames up to {last:,}"
+        )
     if at < first:
         late = max(
             (r for rs in records.values() for r in rs), key=lambda r: int(r.series[r.metric][0][0])
@@ -91,7 +99,7 @@ def compare_runs(
         raise ValueError(
             f"the runs have no common frames at {at:,}: {late.run.run_dir} logs its first "
             f"{late.metric} at {int(late.series[late.metric][0][0]):,} frames"
-            + ("" if at != last else f", and another run ends at {last:,}")
+            + (f", and another run ends at {last:,}" if at == last else "")
         )
     out: dict[str, Any] = {"frames": at, "groups": {}, "tests": []}
     values = {}

@@ -33,7 +33,7 @@ from typing import Any
 import yaml
 
 from hexrl.checkpoint import CheckpointError, list_checkpoints, write_atomic
-from hexrl.study.plan import Plan, Run, plan_final, plan_search
+from hexrl.study.plan import Plan, Run, file_sha256, plan_final, plan_search
 from hexrl.study.spec import StudySpec, spec_to_dict
 
 TOKEN = "HEXRL_STUDY_TOKEN"
@@ -91,6 +91,28 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
     }
     write_atomic(result_path, lambda f: f.write(json.dumps(result, indent=1).encode()))
     return result
+
+
+def check_base_configs(study_dir: Path, plan: Plan) -> None:
+    """Refuses to continue a study whose unfinished runs' base configs changed on disk
+    since they were planned (their runs would differ from the finished ones').
+
+    Raises:
+        StudyError: a base config is gone or edited.
+    """
+    changed = sorted(
+        {
+            r.base_config
+            for r in plan.runs
+            if not is_finished(study_dir, r)
+            and (not Path(r.base_config).is_file() or file_sha256(r.base_config) != r.base_sha256)
+        }
+    )
+    if changed:
+        raise StudyError(
+            f"the base configs {changed} changed since {study_dir} was planned; restore them "
+            "to continue the study, or start anew in another study_dir"
+        )
 
 
 def is_finished(study_dir: Path, run: Run) -> bool:
@@ -406,8 +428,17 @@ def run_study(
         stopped = stop_leftovers(study_dir)
         plan_path = study_dir / "plan.json"
         plan = Plan.from_json(plan_path.read_text()) if plan_path.exists() else plan_search(spec)
+        check_base_configs(study_dir, plan)
         _save(plan_path, plan)
         resources = start_ray(study_dir, address, cores)
+        if resources.get("CPU", 0) < spec.chosen.threads_per_run:
+            import ray
+
+            ray.shutdown()
+            raise StudyError(
+                f"budgets.{spec.budget}.threads_per_run is {spec.chosen.threads_per_run}, but "
+                f"Ray has {resources.get('CPU', 0):.0f} CPUs: no run could be scheduled"
+            )
         try:
             final_guess = _final_runs_expected(spec, plan)
             runs_total = len(plan.runs) + final_guess[0]

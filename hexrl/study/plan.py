@@ -7,6 +7,7 @@ Every run's config goes through `hexrl.config.load_config`, the checks `hexrl tr
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import zlib
@@ -41,6 +42,8 @@ class Run:
     threads: int
     run_dir: str = ""
     base_config: str = ""
+    base_sha256: str = ""
+    """The base config file's hash when planned: a restart refuses an edited one."""
 
     def __post_init__(self) -> None:
         if not self.run_dir:
@@ -77,6 +80,10 @@ class Plan:
     def from_json(cls, text: str) -> Plan:
         data = json.loads(text)
         return cls([Run(**r) for r in data["runs"]], data["selected"])
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def format_value(value: Any) -> str:
@@ -177,6 +184,16 @@ def _make_run(
     if probe.env.backend == "mujoco":
         overrides.append(f"env.num_threads={budget.threads_per_run}")
     first, each = step_frames(probe)
+    if probe.algorithm.name == "map_elites" and (
+        budget.log_every % each or budget.log_every < first
+    ):
+        # Archive records and evaluations come at the first step past each multiple of
+        # log_every; on generation boundaries they land on the statistics' grid exactly.
+        raise ConfigError(
+            f"{spec.source}: budgets.{spec.budget}.log_every ({budget.log_every:,}) must be a "
+            f"multiple of a {algorithm} generation ({each:,} frames) and at least its random "
+            f"start ({first:,}), so that its archive records land on the statistics' grid"
+        )
     where = f"{spec.source}: budgets.{spec.budget}.{phase}.frames"
     if frames < first:
         raise ConfigError(
@@ -194,6 +211,7 @@ def _make_run(
         total,
         budget.threads_per_run,
         base_config=base,
+        base_sha256=file_sha256(base),
     )
     run.config(Path("."))  # validated as `hexrl train` would
     return run

@@ -159,15 +159,16 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
             f"(`{metric_b}`) at {horizon:,} frames (medians, n = "
             f"{ma['n']} and {mb['n']}; Wilcoxon p = {_p(w)}, Mann-Whitney p = {_p(u)})"
         )
-        if w is None or u is None:
+        if u is None:
             return f"Not testable: too few finished runs ({numbers})."
-        smallest = min(test["wilcoxon"]["min_p"] or 1, test["mann_whitney"]["min_p"] or 1)
-        if smallest >= ALPHA:
+        # The runs are independent: Mann-Whitney decides; Wilcoxon is the paper's, beside it.
+        if (test["mann_whitney"]["min_p"] or 1) >= ALPHA:
             return (
-                f"Not testable at this budget: with these n no p-value can fall below {ALPHA} "
-                f"(the smallest possible is {smallest:.2g}); {numbers}.{reach}"
+                f"Not testable at this budget: with these n no Mann-Whitney p can fall below "
+                f"{ALPHA} (the smallest possible is {test['mann_whitney']['min_p']:.2g}); "
+                f"{numbers}.{reach}"
             )
-        if w >= ALPHA and u >= ALPHA:
+        if u >= ALPHA:
             return f"Not supported at this budget: no significant difference, {numbers}.{reach}"
         if ma["median"] > mb["median"]:
             return f"Supported at this budget: {numbers}.{reach}"
@@ -204,12 +205,15 @@ def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
     if entry is None:
         return f"Not testable: {a} kept no elites, or {b} logged no {claim.metric} metric."
     counts = [c for c in entry["median"] if c is not None]
-    low, high = (min(counts), max(counts)) if counts else (math.nan, math.nan)
-    inside = counts and low >= claim.low
-    word = "Supported" if inside else "Contradicted"
+    if not counts:
+        return f"Not testable: no archive record at a grid frame where {b} has a median."
+    low, high = min(counts), max(counts)
+    within = "within" if claim.low <= low and high <= claim.high else "outside"
+    word = "Supported" if low >= claim.low else "Contradicted"
     return (
-        f"{word} at this budget: the median run's archive holds {low:g} to {high:g} elites "
-        f"above {b}'s median over the grid (the paper: {claim.low:g} to {claim.high:g}).{reach}"
+        f"{word} at this budget: across the grid, the median over the runs of {a} of the elites "
+        f"above {b}'s median (`{entry['metric']}`) runs from {low:g} to {high:g}, {within} the "
+        f"paper's {claim.low:g} to {claim.high:g}.{reach}"
     )
 
 
@@ -384,6 +388,7 @@ def _table1(
             if r.run.phase == "final"
             and r.run.algorithm == name
             and r.run.config_id == entry["config_id"]
+            and r.result is not None
         )
         config = OmegaConf.create(
             yaml.safe_load((study_dir / run.run.run_dir / "config.yaml").read_text())

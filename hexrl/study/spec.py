@@ -263,6 +263,15 @@ def _check(spec: StudySpec) -> None:
         for side in ("a", "b") if claim.kind != "first_above" else ("a",):
             check_choice(f"{where}.{side}", getattr(claim, side), spec.algorithms)
         check_choice(f"{where}.metric", claim.metric, ["paper", "evaluated"])
+        needs = {"first_above": ("threshold",), "elites_above": ("low", "high")}
+        for key in needs.get(claim.kind, ()):
+            if getattr(claim, key) is None:
+                raise ValueError(f"{where}: kind {claim.kind!r} needs {key}")
+        if claim.kind == "elites_above" and claim.metric != "paper":
+            raise ValueError(
+                f"{where}: elites_above counts against {claim.b}'s paper metric (the "
+                f"paper's Fig. 1 right); metric must be 'paper', got {claim.metric!r}"
+            )
 
 
 def _check_budget(spec: StudySpec, where: str, budget: Budget) -> None:

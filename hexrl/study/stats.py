@@ -43,17 +43,20 @@ def wilcoxon(a: list[float], b: list[float]) -> dict[str, Any]:
     """The signed-rank test of pairs (a[i], b[i]) with both finite, two-sided."""
     pairs = [(x, y) for x, y in zip(a, b, strict=False) if math.isfinite(x) and math.isfinite(y)]
     n = len(pairs)
+    d = np.asarray([x - y for x, y in pairs])
+    nonzero = d[d != 0]
     out: dict[str, Any] = {
         "n": n,
+        "n_nonzero": len(nonzero),
         "statistic": math.nan,
         "p": math.nan,
-        "min_p": min(1.0, 2.0 ** (1 - n)) if n else math.nan,
+        # scipy drops tied pairs: the smallest p is that of the untied ones, all one way.
+        "min_p": min(1.0, 2.0 ** (1 - len(nonzero))) if len(nonzero) else 1.0,
         "rank_biserial": math.nan,
     }
     if n == 0:
+        out["min_p"] = math.nan
         return out
-    d = np.asarray([x - y for x, y in pairs])
-    nonzero = d[d != 0]
     if len(nonzero) == 0:  # every pair tied: no evidence of a difference
         out.update(statistic=0.0, p=1.0, rank_biserial=0.0)
         return out
@@ -82,7 +85,9 @@ def mann_whitney(a: list[float], b: list[float]) -> dict[str, Any]:
     out.update(
         u=float(result.statistic),
         p=float(result.pvalue),
-        min_p=min(1.0, 2.0 / math.comb(len(x) + len(y), len(x))),
+        # scipy's own p for completely separated samples of these sizes (exact for small
+        # samples, the normal approximation for larger ones, as for the test itself).
+        min_p=float(st.mannwhitneyu(range(len(x)), range(len(x), len(x) + len(y))).pvalue),
         a12=float(result.statistic) / (len(x) * len(y)),
     )
     return out
@@ -158,9 +163,16 @@ def _best_config(spec: StudySpec, name: str, records: list[RunRecord], horizon: 
     return min(configs, key=lambda c: (-median(c), c))  # ties: the lowest id
 
 
-def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict[str, Any]:
-    """Curves, horizon values, tests and elites above, for one phase's records; each
-    algorithm is represented by its best config at the horizon (the paper's single best)."""
+def phase_stats(
+    spec: StudySpec,
+    records: list[RunRecord],
+    horizon: int,
+    selected: dict[str, list[str]] | None = None,
+) -> dict[str, Any]:
+    """Curves, horizon values, tests and elites above, for one phase's records. Each
+    algorithm is represented by one config (the paper's "single best"): the first of
+    `selected` (the search's best, so the final runs are not also the ones that chose it), or
+    without a selection the best at the horizon."""
     grid = frame_grid(spec.chosen.log_every, horizon)
     algorithms: dict[str, Any] = {}
     chosen: dict[str, list[RunRecord]] = {}
@@ -168,7 +180,9 @@ def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict
         mine = [r for r in records if r.run.algorithm == name]
         if not mine:
             continue
-        config = _best_config(spec, name, mine, horizon)
+        ids = {r.run.config_id for r in mine}
+        ranked = [c for c in (selected or {}).get(name, []) if c in ids]
+        config = ranked[0] if ranked else _best_config(spec, name, mine, horizon)
         runs = _by_seed([r for r in mine if r.run.config_id == config])
         chosen[name] = runs
         entry: dict[str, Any] = {
@@ -228,7 +242,13 @@ def phase_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict
                         math.nan if fitness is None or math.isnan(t) else float((fitness > t).sum())
                     )
                 counts.append(row)
-            elites[f"{a}>{b}"] = {"a": a, "b": b, "threshold": threshold, **_series(grid, counts)}
+            elites[f"{a}>{b}"] = {
+                "a": a,
+                "b": b,
+                "metric": algorithms[b]["views"]["paper"]["metric"],
+                "threshold": threshold,
+                **_series(grid, counts),
+            }
     return {
         "horizon": horizon,
         "grid": grid,
@@ -270,6 +290,7 @@ def study_stats(
     """Everything `stats.json` holds (no timings: a restarted study's equals an
     uninterrupted one's)."""
     budget = spec.chosen
+    records = [r for r in records if r.result is not None]  # a running study: finished runs
     out: dict[str, Any] = {
         "study": spec.name,
         "budget": spec.budget,
@@ -285,7 +306,7 @@ def study_stats(
         }
     final = [r for r in records if r.run.phase == "final"]
     if final:
-        out["phases"]["final"] = phase_stats(spec, final, budget.final.frames)
+        out["phases"]["final"] = phase_stats(spec, final, budget.final.frames, selected)
     return clean(out)
 
 

@@ -66,7 +66,7 @@ def test_sampled_batches_tie_the_envs_and_make_valid_run_configs():
         assert config.total_frames == whole_steps(533_000_000, batch, batch)
         assert config.total_frames <= 533_000_000 < config.total_frames + batch
         assert config.run_dir == f"/tmp/study/search/ppo/{run.config_id}/seed{run.seed}"
-        assert config.evaluation.every == config.log.elites_every == 20_000_000
+        assert config.evaluation.every == config.log.elites_every == 19_980_000
 
 
 def test_the_final_phase_runs_fresh_seeds():

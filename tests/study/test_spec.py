@@ -128,3 +128,38 @@ def test_a_base_config_of_the_other_controller_is_an_error(tmp_path):
         ConfigError, match="runs controller 'closed_loop', the study's is 'open_loop'"
     ):
         plan_search(load_spec(path))
+
+
+def test_claims_need_their_numbers():
+    with pytest.raises(ConfigError, match="kind 'first_above' needs threshold"):
+        load_spec(OPEN, ["claims=[{kind: first_above, a: map_elites}]"])
+    with pytest.raises(ConfigError, match="kind 'elites_above' needs low"):
+        load_spec(OPEN, ["claims=[{kind: elites_above, a: map_elites, b: ppo}]"])
+
+
+def test_log_every_must_fall_on_map_elites_generations():
+    from hexrl.study.plan import plan_search
+
+    spec = load_spec(OPEN, ["budgets.smoke.log_every=10000"])
+    with pytest.raises(
+        ConfigError,
+        match=r"log_every \(10,000\) must be a multiple of a "
+        r"map_elites generation \(6,660 frames\)",
+    ):
+        plan_search(spec)
+
+
+def test_a_restart_refuses_edited_base_configs(tmp_path):
+    import shutil
+
+    from hexrl.study.execute import StudyError, check_base_configs
+    from hexrl.study.plan import plan_search
+
+    shutil.copytree(SPECS.parent, tmp_path / "configs")
+    spec = load_spec(tmp_path / "configs" / "study" / "open_loop.yaml")
+    plan = plan_search(spec)
+    check_base_configs(tmp_path / "study", plan)  # as planned: fine
+    ppo = tmp_path / "configs" / "ppo" / "open_loop.yaml"
+    ppo.write_text(ppo.read_text().replace("learning_rate: 2.7175e-3", "learning_rate: 1.0e-3"))
+    with pytest.raises(StudyError, match=r"the base configs \[.*ppo/open_loop.yaml'\] changed"):
+        check_base_configs(tmp_path / "study", plan)

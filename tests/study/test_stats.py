@@ -29,6 +29,9 @@ def test_wilcoxon_is_scipys_with_the_exact_limit_and_rank_biserial():
     # Unpaired (NaN) replications drop out of the pairs.
     assert wilcoxon([*A, math.nan], [*B, 1.0])["n"] == 8
     assert wilcoxon([1.0, 2.0], [1.0, 2.0])["p"] == 1.0  # every pair tied
+    # Tied pairs drop out of the test, so they don't lower the smallest p.
+    tied = wilcoxon([1.0, 2.0, 3.0, 4.0], [1.0, 2.0, 0.0, 0.0])
+    assert (tied["n"], tied["n_nonzero"], tied["min_p"]) == (4, 2, 0.5)
 
 
 def test_mann_whitney_is_scipys_with_vargha_delaney_a():
@@ -36,7 +39,8 @@ def test_mann_whitney_is_scipys_with_vargha_delaney_a():
     reference = st.mannwhitneyu(A, B, alternative="two-sided")
     assert (u["u"], u["p"]) == (reference.statistic, reference.pvalue)
     assert u["a12"] == reference.statistic / 64
-    assert u["min_p"] == pytest.approx(2 / math.comb(16, 8))
+    separated = st.mannwhitneyu(range(8), range(8, 16), alternative="two-sided").pvalue
+    assert u["min_p"] == separated and u["p"] >= separated
     assert mann_whitney([3.0, 4.0], [1.0, 2.0])["a12"] == 1.0
     assert mann_whitney([1.0], [])["p"] is not None and math.isnan(mann_whitney([1.0], [])["p"])
 

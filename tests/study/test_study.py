@@ -53,6 +53,30 @@ def _files(run_dir: Path) -> dict[str, tuple[int, str]]:
     }
 
 
+def _token_pids(token: str) -> list[int]:
+    """The processes that carry a driver's token in their environment."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if f"{TOKEN}={token}".encode() in (proc / "environ").read_bytes().split(b"\0"):
+                pids.append(int(proc.name))
+        except (OSError, ValueError):
+            continue
+    return pids
+
+
+def _quiet(study_dir: Path, seconds: float = 2.0, most: float = 30.0) -> None:
+    """Waits until no file in the study directory has changed for `seconds`."""
+    start = time.time()
+    last = None
+    while time.time() - start < most:
+        state = {str(p): p.stat().st_mtime_ns for p in study_dir.rglob("*") if p.is_file()}
+        if state == last:
+            return
+        last = state
+        time.sleep(seconds)
+
+
 def test_the_smoke_study_runs_every_phase_into_ordinary_run_directories(smoke, capsys):
     plan = json.loads((smoke / "plan.json").read_text())
     phases = {r["phase"] for r in plan["runs"]}
@@ -132,26 +156,37 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     args = [sys.executable, "-m", "hexrl", "study", OPEN, "budget=smoke", f"study_dir={study_dir}"]
     driver = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 240
-    while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3:
+
+    def midway() -> list[Path]:  # runs with a checkpoint and no result yet
+        return [
+            p.parent.parent
+            for p in study_dir.glob("*/*/*/*/checkpoints/*.pt")
+            if not (p.parent.parent / "result.json").exists()
+        ]
+
+    while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3 or not midway():
         assert time.time() < deadline and driver.poll() is None, "no runs finished in time"
-        time.sleep(0.2)
+        time.sleep(0.05)
     driver.send_signal(signal.SIGKILL)
-    driver.wait()
     token = json.loads((study_dir / "driver.json").read_text())["token"]
+    # Ray stops a dead driver's workers within seconds, time enough for a smoke run to end;
+    # killing them too keeps runs caught midway (as when a machine is lost with the driver).
+    for pid in _token_pids(token):
+        os.kill(pid, signal.SIGKILL)
+    driver.wait()
+    _quiet(study_dir)
+    resumed = set(midway())
+    assert resumed, "no run was caught between checkpoints"
     finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
     assert len(finished) >= 3
     _study(OPEN, "budget=smoke", f"study_dir={study_dir}")
     for run_dir, files in finished.items():
         assert _files(run_dir) == files, f"{run_dir} was touched again"
+    # A run caught between checkpoints continued from one instead of starting over.
+    results = [json.loads((d / "result.json").read_text()) for d in resumed]
+    assert any(r["resumed_at"] > 0 for r in results), results
     assert (study_dir / "stats.json").read_text() == (smoke / "stats.json").read_text()
-    left = []
-    for proc in Path("/proc").iterdir():
-        try:
-            if f"{TOKEN}={token}".encode() in (proc / "environ").read_bytes().split(b"\0"):
-                left.append(proc.name)
-        except OSError:
-            continue
-    assert left == [], "processes of the killed driver's Ray are still running"
+    assert _token_pids(token) == [], "processes of the killed driver's Ray are still running"
     sessions = json.loads((study_dir / "sessions.json").read_text())
     assert len(sessions) == 2 and all(s["end"] >= s["start"] for s in sessions)
 
@@ -162,9 +197,11 @@ def test_the_closed_loop_smoke_study_counts_elites_above_ppos_median(tmp_path):
     stats = json.loads((study_dir / "stats.json").read_text())
     entry = stats["phases"]["final"]["elites_above"]["map_elites>ppo"]
     assert len(entry["median"]) == len(entry["frames"]) == len(entry["threshold"])
-    assert all(m is None or m >= 0 for m in entry["median"])
+    # Archive records land on the grid: a count at every frame PPO has a median.
+    assert entry["median"] and all(m is not None and m >= 0 for m in entry["median"])
     report = (study_dir / "report.md").read_text()
-    assert "3 to 25 elites" in report and "p = 0.0006" in report
+    assert "p = 0.0006" in report and "the paper's 3 to 25." in report
+    assert "the median over the runs of MAP-Elites of the elites above PPO's median" in report
 
 
 def test_a_study_directory_holding_another_spec_is_refused(smoke):
@@ -190,6 +227,13 @@ def test_an_unreachable_ray_address_is_an_error_before_anything_is_written(tmp_p
     assert not (tmp_path / "never").exists()
 
 
+def test_more_threads_per_run_than_ray_has_cpus_is_an_error(tmp_path):
+    args = [OPEN, f"study_dir={tmp_path / 's'}", "budgets.smoke.threads_per_run=2", "--cores", "1"]
+    out = _study(*args, check=False)
+    assert out.returncode == 2
+    assert "threads_per_run is 2, but Ray has 1 CPUs: no run could be scheduled" in out.stderr
+
+
 def test_compare_groups_runs_by_algorithm_and_needs_common_frames(smoke, capsys):
     runs = sorted(str(p) for p in smoke.glob("final/*/*/seed*"))
     assert main(["compare", *runs]) == 0
@@ -197,6 +241,8 @@ def test_compare_groups_runs_by_algorithm_and_needs_common_frames(smoke, capsys)
     assert out.startswith("at ") and "map_elites vs ppo: Wilcoxon n=2" in out
     assert main(["compare", *runs, "--at", "100"]) == 2
     assert "the runs have no common frames at 100" in capsys.readouterr().err
+    assert main(["compare", *runs, "--at", "1e9"]) == 2
+    assert "--at 1,000,000,000 is past the end of" in capsys.readouterr().err
     groups = [f"me={smoke}/final/map_elites/*", f"rs={smoke}/final/random_search/*"]
     me_rs = [r for r in runs if "ppo" not in r]
     assert main(["compare", *me_rs, "--group", groups[0], "--group", groups[1]]) == 0
@@ -208,3 +254,18 @@ def test_report_rewrites_the_same_statistics(smoke):
     assert main(["report", str(smoke)]) == 0
     assert (smoke / "stats.json").read_text() == before
     assert math.isfinite(json.loads(before)["phases"]["final"]["horizon"])
+
+
+def test_a_restart_stops_the_processes_a_killed_driver_left(tmp_path):
+    from hexrl.study.execute import stop_leftovers
+
+    (tmp_path / "driver.json").write_text(json.dumps({"pid": 1, "token": "t0ken"}))
+    env = {**os.environ, TOKEN: "t0ken"}
+    left = subprocess.Popen(["sleep", "60"], env=env)
+    other = subprocess.Popen(["sleep", "60"])
+    try:
+        assert stop_leftovers(tmp_path) == [left.pid]
+        assert left.wait(timeout=10) == -signal.SIGKILL and other.poll() is None
+    finally:
+        other.kill()
+        left.kill()
