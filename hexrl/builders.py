@@ -132,7 +132,7 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
     if config.log.elites_every is not None:
         hooks.append(hk.EliteLog(config.log.elites_every))
     if config.log.progress:
-        hooks.append(hk.Progress(_progress_metric(config)))
+        hooks.append(hk.Progress(headline_metric(config)))
     s = config.early_stop
     if s.max_seconds is not None or s.metric is not None:
         hooks.append(
@@ -144,7 +144,9 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
     return hooks
 
 
-def _progress_metric(config: RunConfig) -> str:
+def headline_metric(config: RunConfig) -> str:
+    """A run's headline metric (the progress bar's, and what a comparison of runs reads):
+    the best distance found, or PPO's training episodes' distance (return off the hexapod)."""
     if config.algorithm.name != "ppo":
         return "train/best_distance"
     return "train/distance_mean" if config.env.name == "hexapod" else "train/return_mean"

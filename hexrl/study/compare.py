@@ -14,16 +14,11 @@ from typing import Any
 
 import yaml
 
+from hexrl.builders import headline_metric
+from hexrl.config import config_from_dict
 from hexrl.study.plan import Run
 from hexrl.study.results import RunRecord, read_run
 from hexrl.study.stats import compare, summary
-
-
-def paper_metric(config: dict[str, Any]) -> str:
-    """What the paper compares for a run's algorithm."""
-    if config["algorithm"]["name"] != "ppo":
-        return "train/best_distance"
-    return "train/distance_mean" if config["env"]["name"] == "hexapod" else "train/return_mean"
 
 
 def _record(run_dir: Path, group: str, metric: str | None) -> RunRecord:
@@ -31,7 +26,7 @@ def _record(run_dir: Path, group: str, metric: str | None) -> RunRecord:
     if not path.is_file():
         raise ValueError(f"{run_dir} is not a run directory: it has no config.yaml")
     config = yaml.safe_load(path.read_text())
-    name = metric or paper_metric(config)
+    name = metric or headline_metric(config_from_dict(config, source=str(path)))
     run = Run(
         "",
         config["algorithm"]["name"],

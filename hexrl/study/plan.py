@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 
 from hexrl.config import ConfigError, RunConfig, load_config
-from hexrl.envs import EPISODE_STEPS
 from hexrl.study.spec import SearchParam, StudySpec
 
 PHASES = ("search", "final")
@@ -136,12 +135,14 @@ def param_overrides(spec: StudySpec, algorithm: str, params: dict[str, Any]) -> 
 
 def step_frames(config: RunConfig) -> tuple[int, int]:
     """Frames of an algorithm's first step and of each later one (what a budget must fit)."""
-    a = config.algorithm
+    from hexrl.builders import episode_steps  # the env's episode length, from its config
+
+    a, episode = config.algorithm, episode_steps(config.env)
     if a.name == "ppo":
         return a.frames_per_batch, a.frames_per_batch
     if a.name == "map_elites":
-        return a.initial_batches * a.batch_size * EPISODE_STEPS, a.batch_size * EPISODE_STEPS
-    return a.population_size * EPISODE_STEPS, a.population_size * EPISODE_STEPS
+        return a.initial_batches * a.batch_size * episode, a.batch_size * episode
+    return a.population_size * episode, a.population_size * episode
 
 
 def whole_steps(frames: int, first: int, each: int) -> int:
@@ -175,7 +176,7 @@ def _make_run(
         "log.progress=false",
     ]
     base = str(spec.base_config(algorithm))
-    probe = load_config(base, overrides)
+    probe = load_config(base, overrides)  # the checks `hexrl train` applies
     if probe.env.controller != spec.controller:
         raise ConfigError(
             f"{spec.source}: algorithms.{algorithm}.config {base} runs controller "
@@ -213,7 +214,6 @@ def _make_run(
         base_config=base,
         base_sha256=file_sha256(base),
     )
-    run.config(Path("."))  # validated as `hexrl train` would
     return run
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from hexrl.checkpoint import write_atomic
-from hexrl.study.plan import Plan, Run
+from hexrl.study.plan import BASE, Plan, Run, format_value
 from hexrl.study.spec import StudySpec
 
 TRACKED = (
@@ -124,8 +124,6 @@ def select_configs(spec: StudySpec, study_dir: Path, plan: Plan) -> dict[str, li
     broken by config id)."""
     final = spec.chosen.final
     if final.select == "base":
-        from hexrl.study.plan import BASE
-
         return {name: [BASE] for name in spec.algorithms}
     records = read_study(spec, study_dir, Plan(plan.phase("search")))
     horizon = spec.chosen.search.frames
@@ -149,8 +147,6 @@ def _nanmedian(values: list[float]) -> float:
 
 def param_text(run: Run) -> str:
     """The sampled values as `key=value` pairs separated by spaces ("" for a base config)."""
-    from hexrl.study.plan import format_value
-
     return " ".join(f"{k}={format_value(v)}" for k, v in run.params.items())
 
 
