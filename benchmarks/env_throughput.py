@@ -30,7 +30,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import GymEnv
 
 import hexrl
-from hexrl.envs import EPISODE_STEPS, HEXAPOD_XML, action_to_target
+from hexrl.envs import EPISODE_STEPS, HEXAPOD_XML, action_to_control
 from hexrl.envs.mujoco_backend import available_cores
 
 
@@ -105,7 +105,7 @@ def main() -> None:
     gym = GymEnv("hexrl/Hexapod-v0", controller="closed_loop")
     gym.set_seed(0)
 
-    raw = raw_rollout(action_to_target(action).numpy(), threads)
+    raw = raw_rollout(action_to_control(action).numpy(), threads)
     fns = {f"raw, chunk {c}": run for c, run in raw.items()}
     fns["(b) HexapodEnv.rollout, closed loop + MLPs"] = closed_loop
     fns["(c) HexapodEnv.run_open_loop (fast path)"] = lambda: open_env.run_open_loop(action)

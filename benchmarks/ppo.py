@@ -33,7 +33,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from hexrl.algorithms import PPO
 from hexrl.builders import build_algorithm
 from hexrl.config import load_config
-from hexrl.envs import EPISODE_STEPS, action_to_target
+from hexrl.envs import EPISODE_STEPS, action_to_control
 from hexrl.envs.mujoco_backend import available_cores
 
 CONFIG = Path(__file__).parents[1] / "configs" / "ppo" / "closed_loop.yaml"
@@ -48,7 +48,7 @@ def recorded_targets(ppo: PPO) -> torch.Tensor:
     """`[N, 333, 18]` joint targets of one stochastic episode per env."""
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         td = ppo.train_env.rollout(EPISODE_STEPS, ppo.actor, break_when_any_done=False)
-    return action_to_target(td["action"])
+    return action_to_control(td["action"])
 
 
 def timed(fn) -> float:

@@ -32,7 +32,7 @@ import torch
 from hexrl.algorithms import evaluate
 from hexrl.builders import build_algorithm, build_env, build_trainer
 from hexrl.config import load_config
-from hexrl.envs import EPISODE_STEPS, action_to_target
+from hexrl.envs import EPISODE_STEPS, action_to_control
 from hexrl.envs.task import clock
 from hexrl.trainer import Trainer
 
@@ -52,13 +52,13 @@ def recorded_targets(env, mlp, params: torch.Tensor) -> torch.Tensor:
     """`[P, T, 18]` float64 joint targets of P policies' episodes (closed loop: as stepped)."""
     if env.controller == "open_loop":
         t = clock(torch.arange(EPISODE_STEPS))
-        return action_to_target(mlp(params, t.expand(len(params), *t.shape)))
+        return action_to_control(mlp(params, t.expand(len(params), *t.shape)))
     env.set_seed(0)
     td = env.reset()
     targets = []
     for _ in range(EPISODE_STEPS):
         action = mlp(params, td["observation"][:, None, :])[:, 0]
-        targets.append(action_to_target(action))
+        targets.append(action_to_control(action))
         td = env.step(td.set("action", action))["next"]
     return torch.stack(targets, 1)
 

@@ -36,7 +36,7 @@ from scipy import stats
 
 import hexrl
 from hexrl.algorithms.archive import GridArchive
-from hexrl.envs import MujocoBackend, WarpBackend, action_to_target, clock, random_gaits
+from hexrl.envs import MujocoBackend, WarpBackend, action_to_control, clock, random_gaits
 from hexrl.envs.mujoco_backend import available_cores
 from hexrl.policies import MLP
 
@@ -74,7 +74,7 @@ def speed(device: torch.device, worlds: list[int], steps: int, repeats: int) -> 
     print("|---:|---:|---:|---:|---:|---:|")
     for n in worlds:
         action = random_gaits(n, seed=0)[:, 60 : 60 + steps]  # mid-gait: the feet are moving
-        target = action_to_target(action)
+        target = action_to_control(action)
         rates = {}
         for name, make in (
             ("warp", lambda n=n: WarpBackend(n, device=device)),
@@ -156,7 +156,7 @@ def agreement(device: torch.device, episodes: int) -> None:
         ("random gaits", random_gaits(episodes, seed=0)),
         ("random MLPs", mlp_gaits(episodes, seed=0)),
     ):
-        target = action_to_target(action)
+        target = action_to_control(action)
         ref = mujoco.run_episodes(target, zeros, zeros)
         w = warp.run_episodes(target.to(device), zeros.to(device), zeros.to(device))
         w = type(w)(**{k: v.cpu() for k, v in w.__dict__.items()})

@@ -1,22 +1,36 @@
-"""hexrl: PPO against MAP-Elites on a simulated 18-joint hexapod, on TorchRL and MuJoCo.
+"""hexrl: PPO against MAP-Elites on simulated legged robots (the paper's 18-joint hexapod, and
+Gymnasium's Ant), on TorchRL and MuJoCo.
 
-- `hexrl.make_env` builds environments; `hexrl.envs` holds the hexapod, its Gymnasium
-  registration ("hexrl/Hexapod-v0") and the physics backends.
-- `hexrl.algorithms` holds the algorithms (`RandomSearch`, `MAPElites`, `PPO`),
-  `hexrl.policies` the MLP policies over flat parameters.
+- `hexrl.make_env` builds environments; `hexrl.envs` holds the robots' envs (`HexapodEnv`,
+  `AntEnv`), the task contract the algorithms read them through, their Gymnasium registrations
+  ("hexrl/Hexapod-v0", "hexrl/Ant-v0") and the physics backends.
+- `hexrl.algorithms` holds the algorithms (`RandomSearch`, `MAPElites`, `PPO`) and their
+  registry, `hexrl.policies` the MLP policies over flat parameters and their export.
 - `hexrl.Trainer` runs an algorithm with `hexrl.hooks` (TensorBoard, metrics file, progress
   bar, checkpoints, evaluation, early stopping) and resumes it exactly.
 - `hexrl.config` reads YAML run configs; `hexrl.builders` turns them into trainers.
 - `hexrl.study` runs the paper's study (search, replications, statistics, figures, report)
   on Ray.
+
+Submodules and names load on first use: `import hexrl` itself imports no torch.
 """
 
-from hexrl import algorithms, envs, hooks, policies
-from hexrl.envs import HexapodEnv, make_env
-from hexrl.envs.gymnasium_env import register as _register_gym
-from hexrl.trainer import Trainer
-
-_register_gym()
+from hexrl._gym import register as _register_gym
+from hexrl._lazy import lazy_attributes
 
 __version__ = "0.1.0"
-__all__ = ["HexapodEnv", "Trainer", "algorithms", "envs", "hooks", "make_env", "policies"]
+
+_WHERE = {
+    **{name: f"hexrl.{name}" for name in ("algorithms", "builders", "config", "envs", "hooks")},
+    **{name: f"hexrl.{name}" for name in ("policies", "study", "trainer")},
+    "AntEnv": "hexrl.envs",
+    "HexapodEnv": "hexrl.envs",
+    "LocomotionEnv": "hexrl.envs",
+    "make_env": "hexrl.envs",
+    "Trainer": "hexrl.trainer",
+}
+__getattr__, __dir__ = lazy_attributes(__name__, _WHERE)
+__all__ = ["AntEnv", "HexapodEnv", "LocomotionEnv", "Trainer", "algorithms", "envs", "hooks"]
+__all__ += ["make_env", "policies"]
+
+_register_gym()

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
-import torch
+if TYPE_CHECKING:  # torch is imported where a tensor is checked: `hexrl info` needs none
+    import torch
 
 
 def check_choice(name: str, value: object, choices: Iterable[str]) -> None:
@@ -45,6 +47,8 @@ def check_tensor(
         TypeError: `x` is not a tensor, or not floating point.
         ValueError: wrong shape, wrong device, or a NaN or infinite entry.
     """
+    import torch
+
     if not isinstance(x, torch.Tensor):
         raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}")
     if tuple(x.shape) != shape:

@@ -23,22 +23,22 @@ from torchrl.envs import (
 )
 
 from hexrl import hooks as hk
-from hexrl.algorithms import PPO, Algorithm, MAPElites, RandomSearch
+from hexrl.algorithms import Algorithm, get_algorithm
 from hexrl.checkpoint import list_checkpoints, write_atomic
 from hexrl.config import EnvConfig, RunConfig, config_from_dict, config_to_dict, config_to_yaml
-from hexrl.envs import EPISODE_STEPS, make_env
+from hexrl.envs import LocomotionEnv, get_robot, make_env
 from hexrl.trainer import Trainer
 
 
 def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -> EnvBase:
     """The env a config describes; keyword `overrides` replace its fields (e.g. num_envs).
 
-    A Gymnasium env (`name="gym:<id>"`) comes as `num_envs` TorchRL `GymEnv`s in a
-    `SerialEnv` (one `GymEnv` when `num_envs` is 1), with float32 observations and actions
-    clipped to the action spec's bounds: hexrl's algorithms rely on the env to clip, as
-    `HexapodEnv` does.
+    A robot's name gives its `LocomotionEnv`. A Gymnasium env (`name="gym:<id>"`) comes as
+    `num_envs` TorchRL `GymEnv`s in a `SerialEnv` (one `GymEnv` when `num_envs` is 1), with
+    float32 observations and actions clipped to the action spec's bounds: hexrl's algorithms
+    rely on the env to clip, as the task envs do.
     """
-    if config.name != "hexapod":
+    if config.is_gym:
         return _gym_env(config.name, overrides.get("num_envs", config.num_envs), seed)
     kwargs = {
         "controller": config.controller,
@@ -47,11 +47,12 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
         "reset_noise_scale": config.reset_noise_scale,
         "num_threads": config.num_threads,
         "contact": config.contact,
+        "backend_options": dict(config.backend_options),
         "seed": seed,
     }
     if config.device is not None:
         kwargs["device"] = config.device
-    return make_env("hexapod", **{**kwargs, **overrides})
+    return make_env(config.name, **{**kwargs, **overrides})
 
 
 def _gym_env(name: str, num_envs: int, seed: int | None) -> EnvBase:
@@ -78,30 +79,27 @@ def _gym_env(name: str, num_envs: int, seed: int | None) -> EnvBase:
 
 
 def episode_steps(config: EnvConfig) -> int:
-    """The longest episode of the env a config describes (Gymnasium's time limit)."""
-    if config.name == "hexapod":
-        return EPISODE_STEPS
+    """The longest episode of the env a config describes (a robot's, or Gymnasium's time
+    limit)."""
+    if not config.is_gym:
+        return get_robot(config.name).episode_steps
     import gymnasium
 
     return gymnasium.spec(config.name[len("gym:") :]).max_episode_steps or 1000
 
 
-ALGORITHMS: dict[str, type[Algorithm]] = {
-    "random_search": RandomSearch,
-    "map_elites": MAPElites,
-    "ppo": PPO,
-}
-"""The class of each `algorithm.name`; its config section's fields are its keyword arguments."""
+def fitness_name(config: EnvConfig) -> str:
+    """What the env's episodes score, as metric names use it: a task env's fitness key
+    (the robots': "distance"), or "return" for a Gymnasium env."""
+    return "return" if config.is_gym else LocomotionEnv.fitness_key
 
 
 def build_algorithm(config: RunConfig) -> Algorithm:
     """The algorithm and its training env."""
+    cls = get_algorithm(config.algorithm.name)
     env = build_env(config.env, seed=config.seed)
-    kwargs = {
-        f.name: getattr(config.algorithm, f.name) for f in dataclasses.fields(config.algorithm)
-    }
-    del kwargs["name"]
-    return ALGORITHMS[config.algorithm.name](env, **kwargs, seed=config.seed)
+    params = {f.name: getattr(config.algorithm, f.name) for f in dataclasses.fields(cls.Config)}
+    return cls(env, **params, seed=config.seed)
 
 
 def build_hooks(config: RunConfig) -> list[hk.Hook]:
@@ -109,7 +107,7 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
     hooks: list[hk.Hook] = []
     if config.evaluation.every is not None:
         e = config.evaluation
-        if config.env.name == "hexapod":
+        if not config.env.is_gym:  # a task env: the hook copies the training env (`like`)
             hooks.append(hk.Evaluation(e.every, episodes=e.episodes, seed=e.seed))
         else:
             hooks.append(
@@ -146,10 +144,9 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
 
 def headline_metric(config: RunConfig) -> str:
     """A run's headline metric (the progress bar's, and what a comparison of runs reads):
-    the best distance found, or PPO's training episodes' distance (return off the hexapod)."""
-    if config.algorithm.name != "ppo":
-        return "train/best_distance"
-    return "train/distance_mean" if config.env.name == "hexapod" else "train/return_mean"
+    its algorithm's (`Algorithm.headline_metric`) for its env's fitness: the best distance
+    found, or PPO's training episodes' mean distance (return off the task contract)."""
+    return get_algorithm(config.algorithm.name).headline_metric(fitness_name(config.env))
 
 
 def build_run(config: RunConfig | dict[str, Any]) -> tuple[Algorithm, list[hk.Hook]]:
@@ -159,12 +156,19 @@ def build_run(config: RunConfig | dict[str, Any]) -> tuple[Algorithm, list[hk.Ho
     return build_algorithm(config), build_hooks(config)
 
 
+def resume(run_dir: str | Path, **kwargs: Any) -> Trainer:
+    """`Trainer.resume(run_dir, build=build_run, ...)`: continues a run, rebuilding what its
+    checkpoint's config describes."""
+    return Trainer.resume(run_dir, build=build_run, **kwargs)
+
+
 def default_run_dir(config: RunConfig) -> Path:
-    """`runs/<algorithm>/<controller or gym id>/seed<seed>-<YYYYmmdd-HHMMSS>`."""
+    """`runs/<algorithm>/<robot>/<controller>/seed<seed>-<YYYYmmdd-HHMMSS>`, or
+    `runs/<algorithm>/<gym id>/seed<seed>-...` for a Gymnasium env."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    env = config.env.controller if config.env.name == "hexapod" else config.env.name[4:]
-    run = f"seed{config.seed}-{stamp}"
-    return Path("runs") / config.algorithm.name / env.replace("/", "-") / run
+    e = config.env
+    env = Path(e.name[4:].replace("/", "-")) if e.is_gym else Path(e.name, e.controller)
+    return Path("runs") / config.algorithm.name / env / f"seed{config.seed}-{stamp}"
 
 
 def build_trainer(config: RunConfig) -> Trainer:

@@ -5,47 +5,48 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-import warnings
 from pathlib import Path
-
-import torch
-
-from hexrl.envs import EPISODE_STEPS, make_env, random_gaits
 
 
 def demo(args: argparse.Namespace) -> int:
     """Runs a batch of episodes and prints each one's distance and descriptor."""
+    import torch
+
+    from hexrl.envs import make_env, random_gaits
+
     where = {} if args.device is None else {"device": args.device}
     env = make_env(
-        "hexapod",
+        args.robot,
         controller=args.controller,
         num_envs=args.num_envs,
         seed=args.seed,
         backend=args.backend,
         **where,
     )
+    steps, joints = env.episode_steps, env.action_spec.shape[-1]
     start = time.perf_counter()
     if args.controller == "open_loop":
-        out = env.run_open_loop(random_gaits(args.num_envs, args.seed).to(env.device))
+        out = env.run_open_loop(random_gaits(args.num_envs, args.seed, args.robot).to(env.device))
         distance, descriptor = out["distance"], out["descriptor"]
         how = "random periodic gaits, open-loop fast path"
     else:
         g = torch.Generator().manual_seed(args.seed)
 
         def policy(td):  # uniform random actions from a seeded generator
-            action = torch.rand(args.num_envs, 18, generator=g) * 2 - 1
+            action = torch.rand(args.num_envs, joints, generator=g) * 2 - 1
             return td.set("action", action.to(env.device))
 
-        td = env.rollout(EPISODE_STEPS, policy, break_when_any_done=False)
+        td = env.rollout(steps, policy, break_when_any_done=False)
         distance, descriptor = td["next", "distance"][:, -1, 0], td["next", "descriptor"][:, -1]
-        how = "uniform random actions, HexapodEnv.rollout"
+        how = "uniform random actions, LocomotionEnv.rollout"
     seconds = time.perf_counter() - start
-    print(f"{args.num_envs} episodes of {EPISODE_STEPS} steps ({args.controller}, {how})")
-    print(f"{'env':>4} {'distance (m)':>13}   descriptor: contact fraction of legs 0-5")
+    legs = descriptor.shape[-1]
+    print(f"{args.num_envs} {args.robot} episodes of {steps} steps ({args.controller}, {how})")
+    print(f"{'env':>4} {'distance (m)':>13}   descriptor: contact fraction of legs 0-{legs - 1}")
     for i, (d, c) in enumerate(zip(distance.tolist(), descriptor.tolist(), strict=True)):
         print(f"{i:>4} {d:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
     best = int(distance.argmax())
-    frames = args.num_envs * EPISODE_STEPS
+    frames = args.num_envs * steps
     print(
         f"best: env {best}, {float(distance[best]):.3f} m; "
         f"{frames} frames in {seconds:.2f} s ({frames / seconds:,.0f} frames/s)"
@@ -56,9 +57,8 @@ def demo(args: argparse.Namespace) -> int:
 
 def train(args: argparse.Namespace) -> int:
     """Starts a run from a config, or continues one with --resume."""
-    from hexrl.builders import build_trainer
+    from hexrl.builders import build_trainer, resume
     from hexrl.config import load_config
-    from hexrl.trainer import Trainer
 
     if args.resume is not None and args.config is not None and "=" in args.config:
         # argparse gave the first key=value to the optional CONFIG
@@ -68,7 +68,7 @@ def train(args: argparse.Namespace) -> int:
     if args.resume is not None:
         if args.overrides:
             return _fail(f"--resume takes no key=value overrides, got {args.overrides}")
-        trainer = Trainer.resume(args.resume)
+        trainer = resume(args.resume)
         print(f"resuming {args.resume} at {trainer.frames:,} frames", file=sys.stderr)
     else:
         trainer = build_trainer(load_config(args.config, args.overrides))
@@ -78,19 +78,17 @@ def train(args: argparse.Namespace) -> int:
         print(f"{trainer.run_dir} has already spent its {trainer.total_frames:,} frames")
         return 0
     fps = trainer.frames / trainer.elapsed if trainer.elapsed else float("nan")
-    # Random search and MAP-Elites report their best so far; PPO its episodes' mean.
-    train = "train/best_distance" if "train/best_distance" in metrics else "train/distance_mean"
-    tags = (train, "eval/distance")
-    distances = "".join(f"; {tag} {metrics[tag]:.3f} m" for tag in tags if tag in metrics)
-    distances += "".join(
-        f"; {tag} {metrics[tag]:.1f}"
-        for tag in ("train/return_mean", "eval/return")
-        if tag in metrics
-    )
+    # The headline metric (random search and MAP-Elites: the best so far; PPO: its episodes'
+    # mean) and the evaluation's mean.
+    tags = [trainer.algorithm.headline()]
+    tags += [tag for tag in metrics if tag.startswith("eval/") and not tag.endswith("_min")]
+    unit = {tag: " m" if "distance" in tag else "" for tag in tags}
+    scores = "".join(f"; {tag} {metrics[tag]:.3f}{unit[tag]}" for tag in tags if tag in metrics)
     print(
         f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s)"
-        f"{distances}; run in {trainer.run_dir}"
+        f"{scores}; run in {trainer.run_dir}"
     )
+    trainer.algorithm.close()
     if trainer.stop_reason:
         print(f"stopped early: {trainer.stop_reason}")
     return 0
@@ -112,117 +110,82 @@ def _load_run(run_dir: str):
 
 
 def evaluate(args: argparse.Namespace) -> int:
-    """Replays a run's best policy and prints each episode's distance and descriptor."""
-    from hexrl.algorithms import evaluate_policy
-    from hexrl.builders import build_env
-
-    algorithm, config, path = _load_run(args.run_dir)
-    if args.cell is not None and not hasattr(algorithm, "archive"):
-        return _fail(f"--cell needs a MAP-Elites run, {args.run_dir} ran {config.algorithm.name}")
-    policy = algorithm.policy() if args.cell is None else algorithm.policy(args.cell)
-    if config.env.name != "hexapod":
-        return _evaluate_gym(config, policy, args, path)
-    threads = {"num_threads": 1} if config.env.backend == "mujoco" else {}  # a few episodes
-    env = build_env(config.env, seed=args.seed, num_envs=args.episodes, **threads)
-    result = evaluate_policy(env, policy)
-    print(f"{path}: {args.episodes} episodes ({config.env.controller}, seed {args.seed})")
-    print(f"{'episode':>7} {'distance (m)':>13}   descriptor: contact fraction of legs 0-5")
-    for i, (d, c) in enumerate(
-        zip(result.fitness.tolist(), result.descriptor.tolist(), strict=True)
-    ):
-        print(f"{i:>7} {d:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
-    print(f"mean distance {float(result.fitness.mean()):.3f} m")
-    env.close()
-    return 0
-
-
-def _evaluate_gym(config, policy, args: argparse.Namespace, path: Path) -> int:
+    """Replays a run's best policy (or a cell's) and prints each episode's score and
+    descriptor."""
     from torchrl.envs import RewardSum, TransformedEnv
 
     from hexrl.algorithms import evaluate_policy
     from hexrl.builders import build_env, episode_steps
 
-    env = build_env(config.env, seed=args.seed, num_envs=args.episodes)
-    env = TransformedEnv(env, RewardSum(), auto_unwrap=False)
-    result = evaluate_policy(
-        env, policy, fitness_key="episode_reward", max_steps=episode_steps(config.env)
-    )
-    print(f"{path}: {args.episodes} episodes ({config.env.name}, seed {args.seed})")
-    for i, score in enumerate(result.fitness.tolist()):
-        print(f"episode {i}: return {score:.1f}")
-    print(f"mean return {float(result.fitness.mean()):.1f}")
+    algorithm, config, path = _load_run(args.run_dir)
+    policy = algorithm.policy(args.cell)
+    if config.env.is_gym:
+        env = TransformedEnv(
+            build_env(config.env, seed=args.seed, num_envs=args.episodes),
+            RewardSum(),
+            auto_unwrap=False,
+        )
+        result = evaluate_policy(
+            env, policy, fitness_key="episode_reward", max_steps=episode_steps(config.env)
+        )
+        what, unit = "return", ""
+    else:
+        threads = {"num_threads": 1} if config.env.backend == "mujoco" else {}  # a few episodes
+        env = build_env(config.env, seed=args.seed, num_envs=args.episodes, **threads)
+        result = evaluate_policy(env, policy)
+        what, unit = env.fitness_key, " (m)" if env.fitness_key == "distance" else ""
+    where = config.env.name if config.env.is_gym else f"{config.env.name}, {config.env.controller}"
+    print(f"{path}: {args.episodes} episodes ({where}, seed {args.seed})")
+    d = result.descriptor.shape[-1]
+    columns = f"   descriptor: contact fraction of legs 0-{d - 1}" if d else ""
+    print(f"{'episode':>7} {what + unit:>13}{columns}")
+    for i, (score, c) in enumerate(
+        zip(result.fitness.tolist(), result.descriptor.tolist(), strict=True)
+    ):
+        print(f"{i:>7} {score:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
+    print(f"mean {what} {float(result.fitness.mean()):.3f}{unit.replace('(', '').replace(')', '')}")
     env.close()
     return 0
 
 
 def export(args: argparse.Namespace) -> int:
-    """Writes a run's best policy (or a MAP-Elites cell's elite, or the archive's picture) as a
-    file that loads without hexrl."""
-    from hexrl.algorithms import MAPElites
-    from hexrl.algorithms.picture import save_archive_figure
-    from hexrl.checkpoint import write_atomic
-    from hexrl.policies import NormalizedPolicy
+    """Writes a run's best policy (or a cell's elite, or the algorithm's picture) as a file that
+    loads without hexrl."""
+    from hexrl.algorithms.picture import save_figure
+    from hexrl.policies import export_policy
 
     algorithm, config, _ = _load_run(args.run_dir)
-    if (args.cell is not None or args.format == "picture") and not isinstance(algorithm, MAPElites):
-        what = "--cell" if args.cell is not None else "--format picture"
-        return _fail(f"{what} needs a MAP-Elites run, {args.run_dir} ran {config.algorithm.name}")
     if args.format == "picture":
-        print(
-            save_archive_figure(
-                algorithm.archive, args.output or Path(args.run_dir) / "archive.png"
+        figure = algorithm.figure()
+        if figure is None:
+            return _fail(
+                f"--format picture needs an algorithm that keeps a picture (MAP-Elites), "
+                f"{args.run_dir} ran {config.algorithm.name}"
             )
-        )
+        print(save_figure(figure, args.output or Path(args.run_dir) / "archive.png"))
         return 0
-    policy = algorithm.policy() if args.cell is None else algorithm.policy(args.cell)
+    policy = algorithm.policy(args.cell)
     suffix = ".pt" if args.format == "torchscript" else ".state_dict.pt"
     output = Path(args.output or Path(args.run_dir) / f"policy{suffix}")
-    if args.format == "torchscript":
-        with warnings.catch_warnings():
-            # TorchScript is deprecated in torch 2.13, but it is still the one format that
-            # loads with nothing but torch (`torch.jit.load`) and runs the same arithmetic.
-            warnings.simplefilter("ignore", DeprecationWarning)
-            scripted = torch.jit.script(policy)
-            write_atomic(output, lambda f: torch.jit.save(scripted, f))
-    else:
-        net = policy.policy if isinstance(policy, NormalizedPolicy) else policy
-        payload = {
-            "state_dict": net.to_sequential().state_dict(),
-            "layers": [[m.in_features, m.out_features] for m in net.layers],
-            "activation": "tanh",
-            "head": net.head,
-            "observation": _observation_name(config),
-        }
-        if isinstance(policy, NormalizedPolicy):
-            # The network sees clamp((obs - mean) / std, -clip, clip).
-            payload["observation_norm"] = {
-                "mean": policy.mean,
-                "std": policy.std,
-                "clip": policy.clip,
-            }
-        write_atomic(output, lambda f: torch.save(payload, f))
-    print(output)
+    observation = getattr(algorithm.env, "observation_name", "observation")
+    print(export_policy(policy, output, format=args.format, observation=observation))
     return 0
 
 
-def _observation_name(config) -> str:
-    if config.env.name != "hexapod":
-        return "observation"
-    return "clock" if config.env.controller == "open_loop" else "joint_angles"
-
-
 def info(args: argparse.Namespace) -> int:
-    """Prints versions, physics backends and cores."""
+    """Prints versions, robots, physics backends, algorithms' names and cores, importing no
+    torch (it reads package metadata), so it answers at once."""
     import platform
     from importlib.metadata import PackageNotFoundError, version
+    from importlib.util import find_spec
 
-    from hexrl.envs import available_backends
-    from hexrl.envs.mujoco_backend import available_cores
+    from hexrl.envs.backends import available_backends, available_cores
 
     packages = ["hexrl", "torch", "torchrl", "tensordict", "mujoco", "gymnasium", "numpy"]
     print(f"python {platform.python_version()} ({platform.platform()})")
     for name in packages:
         print(f"{name} {version(name)}")
+    print("robots: ant, hexapod (hexrl.envs.robots; plugins may add more)")
     print(f"backends: {', '.join(available_backends())}")
     for name in ("mujoco-warp", "warp-lang"):
         try:
@@ -231,7 +194,17 @@ def info(args: argparse.Namespace) -> int:
             print(f"{name} not installed (backend 'warp' needs it: pip install -e '.[warp]')")
             break
     print(f"cores available: {available_cores()}")
-    print(f"cuda: {torch.cuda.is_available()}")
+    # torch's build, read from its version file rather than imported (a second or two).
+    spec = find_spec("torch")
+    built = {}
+    if spec is not None and spec.origin is not None:
+        exec(Path(spec.origin).with_name("version.py").read_text(), {}, built)
+    driver = Path("/proc/driver/nvidia/version").exists()
+    cuda = built.get("cuda")
+    print(
+        f"cuda: torch built {'for CUDA ' + cuda if cuda else 'without CUDA'}; "
+        f"NVIDIA driver {'present' if driver else 'absent'}"
+    )
     return 0
 
 
@@ -290,7 +263,8 @@ def _fail(message: str) -> int:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    p = commands.add_parser("demo", help="build the hexapod env, run episodes, print results")
+    p = commands.add_parser("demo", help="build a robot's env, run episodes, print results")
+    p.add_argument("--robot", default="hexapod", help="hexapod (default) or ant")
     p.add_argument("--controller", choices=["open_loop", "closed_loop"], default="open_loop")
     p.add_argument("--num-envs", type=int, default=16, help="episodes to run (default 16)")
     p.add_argument("--seed", type=int, default=0)
@@ -367,20 +341,30 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `hexrl` command; returns the exit code."""
-    from hexrl.checkpoint import CheckpointError
-    from hexrl.study.execute import StudyError
+    """Entry point of the `hexrl` command; returns the exit code.
 
+    Each command imports what it needs when it runs: `--help` and `info` import no torch.
+    """
     args = _parser().parse_args(argv)
-    # The physics threads take every core; torch's own threads would spin against them.
-    torch.set_num_threads(1)
     for name in ("num_envs", "episodes", "cores"):
         if getattr(args, name, None) is not None and getattr(args, name) < 1:
             return _fail(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.command != "info":
+        import torch
+
+        # The physics threads take every core; torch's own threads would spin against them.
+        torch.set_num_threads(1)
     try:
         return args.run(args)
-    except (CheckpointError, ValueError, FileExistsError, StudyError) as error:
+    except (ValueError, FileExistsError) as error:
         return _fail(str(error))
+    except Exception as error:
+        from hexrl.checkpoint import CheckpointError
+        from hexrl.study.execute import StudyError
+
+        if isinstance(error, CheckpointError | StudyError):
+            return _fail(str(error))
+        raise
 
 
 if __name__ == "__main__":

@@ -21,7 +21,12 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.envs.physics import CONTACTS, available_backends
+from hexrl.algorithms.registry import available_algorithms, get_algorithm, import_plugins
+from hexrl.algorithms.registry import section_type as _section_type
+from hexrl.envs.backends import available_backends, check_backend_options
+from hexrl.envs.make import GYM_PREFIX, env_names
+from hexrl.envs.physics import CONTACTS
+from hexrl.envs.robots import available_robots
 from hexrl.envs.task import CONTROLLERS
 
 
@@ -36,21 +41,15 @@ def _at_least(name: str, value: float | None, low: float, *, strict: bool = Fals
         raise ValueError(f"{name} must be {'>' if strict else '>='} {low}, got {value}")
 
 
-def _check_hidden(hidden: list[int]) -> None:
-    if not hidden:
-        raise ValueError("hidden must list at least one layer width, got []")
-    for i, width in enumerate(hidden):
-        _at_least(f"hidden[{i}]", width, 1)
-
-
 @dataclass
 class EnvConfig:
-    """The training env: `hexrl.HexapodEnv`, or any Gymnasium env through TorchRL."""
+    """The training env: a robot's `hexrl.envs.LocomotionEnv`, or any Gymnasium env through
+    TorchRL."""
 
     name: str = "hexapod"
-    """"hexapod", or "gym:<id>" for a registered Gymnasium env (e.g. "gym:HalfCheetah-v5";
-    the override `env=gym:HalfCheetah-v5` sets it), which then ignores the hexapod's keys
-    below but `num_envs`."""
+    """A registered robot ("hexapod", "ant"), or "gym:<id>" for a registered Gymnasium env
+    (e.g. "gym:HalfCheetah-v5"; the override `env=gym:HalfCheetah-v5` sets it), which then
+    ignores the robots' keys below but `num_envs`."""
     controller: str = "closed_loop"
     """"open_loop" (observes time modulo 1 s) or "closed_loop" (observes the joint angles)."""
     num_envs: int = 200
@@ -71,12 +70,23 @@ class EnvConfig:
     num_threads: int | None = None
     """Physics threads of the "mujoco" backend; None: every core this process may use
     (and the only value "warp" takes)."""
+    backend_options: dict[str, Any] = field(default_factory=dict)
+    """The backend's own options by name (`hexrl.envs.backend_options(backend)`), e.g. Warp's
+    `{nconmax: 96, njmax: 256, deterministic: false, use_graph: true}`."""
+
+    @property
+    def is_gym(self) -> bool:
+        """A Gymnasium env, not a robot of hexrl's."""
+        return self.name.startswith(GYM_PREFIX)
 
     def __post_init__(self) -> None:
-        if self.name != "hexapod" and not (self.name.startswith("gym:") and len(self.name) > 4):
+        gym = self.name.startswith(GYM_PREFIX) and len(self.name) > len(GYM_PREFIX)
+        if not gym and self.name not in available_robots():
+            hint = difflib.get_close_matches(self.name, available_robots(), n=1)
+            suggestion = f"; did you mean {hint[0]!r}?" if hint else ""
             raise ValueError(
-                f"name must be 'hexapod' or 'gym:<gymnasium id>' (e.g. 'gym:HalfCheetah-v5'), "
-                f"got {self.name!r}"
+                f"name must be one of {env_names()} (e.g. 'gym:HalfCheetah-v5'), got "
+                f"{self.name!r}{suggestion}"
             )
         check_choice("controller", self.controller, CONTROLLERS)
         check_choice("backend", self.backend, available_backends())
@@ -91,132 +101,13 @@ class EnvConfig:
             )
         if self.device is not None and self.device.split(":")[0] not in ("cpu", "cuda"):
             raise ValueError(f"device must be 'cpu', 'cuda' or 'cuda:K', got {self.device!r}")
+        check_backend_options(self.backend, self.backend_options)
 
 
-@dataclass
-class RandomSearchConfig:
-    """`hexrl.algorithms.RandomSearch`."""
-
-    name: str = "random_search"
-    """The algorithm."""
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """The MLP's hidden widths (the paper's closed-loop net is [4, 5])."""
-    population_size: int = 200
-    """P, random policies per step (the paper's MAP-Elites batch)."""
-    param_range: float = 1.0
-    """Parameters are drawn from U(-param_range, param_range)."""
-
-    def __post_init__(self) -> None:
-        _check_hidden(self.hidden)
-        _at_least("population_size", self.population_size, 1)
-        _at_least("param_range", self.param_range, 0, strict=True)
-
-
-@dataclass
-class MAPElitesConfig:
-    """`hexrl.algorithms.MAPElites`; defaults are the paper's selected closed-loop settings."""
-
-    name: str = "map_elites"
-    """The algorithm."""
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """The MLP's hidden widths."""
-    bins: int = 4
-    """Archive bins per leg ("base" in the paper's table): 4 gives 4,096 cells, 5 gives 15,625."""
-    batch_size: int = 200
-    """Evaluations per generation."""
-    initial_batches: int = 2
-    """Random batches evaluated first (sferes2's qd branch: 2)."""
-    mutation: str = "polynomial"
-    """"polynomial", "gaussian" or "iso_line"."""
-    mutation_rate: float = 0.188637
-    """Per-gene mutation probability (paper: 0.0891977 open loop, 0.188637 closed loop)."""
-    eta: float = 10.0
-    """Polynomial mutation's distribution index."""
-    sigma: float = 0.05
-    """Gaussian mutation's deviation, gene units."""
-    sigma_iso: float = 0.01
-    """iso+line's isotropic deviation."""
-    sigma_line: float = 0.2
-    """iso+line's deviation along the line."""
-    param_range: float = 1.0
-    """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
-
-    def __post_init__(self) -> None:
-        _check_hidden(self.hidden)
-        for name in ("bins", "batch_size", "initial_batches"):
-            _at_least(name, getattr(self, name), 1)
-        check_choice("mutation", self.mutation, ["polynomial", "gaussian", "iso_line"])
-        if not 0 <= self.mutation_rate <= 1:
-            raise ValueError(f"mutation_rate must be in [0, 1], got {self.mutation_rate}")
-        for name in ("eta", "sigma", "sigma_iso", "sigma_line"):
-            _at_least(name, getattr(self, name), 0)
-        _at_least("param_range", self.param_range, 0, strict=True)
-
-
-@dataclass
-class PPOConfig:
-    """`hexrl.algorithms.PPO`; defaults are PPO2's, the configs carry the paper's selection."""
-
-    name: str = "ppo"
-    """The algorithm."""
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """Hidden widths of the policy and the value MLPs."""
-    frames_per_batch: int = 32768
-    """Frames collected per iteration; a multiple of `env.num_envs` and `num_minibatches`."""
-    num_minibatches: int = 32
-    """Minibatches per epoch."""
-    num_epochs: int = 10
-    """Passes over each batch."""
-    learning_rate: float = 3e-4
-    """Adam's step size (constant, as the paper)."""
-    clip_epsilon: float = 0.2
-    """The clip range of the probability ratio and of the value change."""
-    value_coeff: float = 0.5
-    """PPO2's vf_coef: the loss adds value_coeff * ½(V - target)²."""
-    entropy_coeff: float = 0.0
-    """The entropy bonus's weight."""
-    gamma: float = 0.99
-    """The discount."""
-    lmbda: float = 0.95
-    """GAE's λ."""
-    max_grad_norm: float = 0.5
-    """The global gradient-norm clip."""
-    adam_eps: float = 1e-5
-    """Adam's ε."""
-    log_std_init: float = 0.0
-    """The initial log-std of the Gaussian policy."""
-    bootstrap_truncated: bool = False
-    """False, as the paper's code: the 5 s time limit is terminal (no bootstrap). True:
-    bootstrap the value at a time limit, the correct treatment."""
-    normalize_observations: bool = True
-    """Running observation normalisation, clipped to ±10 (frozen in `policy()`)."""
-    normalize_rewards: bool = True
-    """Rewards over the running deviation of the discounted return, clipped to ±10."""
-
-    def __post_init__(self) -> None:
-        _check_hidden(self.hidden)
-        for name in ("frames_per_batch", "num_minibatches", "num_epochs"):
-            _at_least(name, getattr(self, name), 1)
-        for name in ("learning_rate", "clip_epsilon", "max_grad_norm", "adam_eps"):
-            _at_least(name, getattr(self, name), 0, strict=True)
-        for name in ("value_coeff", "entropy_coeff"):
-            _at_least(name, getattr(self, name), 0)
-        for name in ("gamma", "lmbda"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if self.frames_per_batch % self.num_minibatches:
-            raise ValueError(
-                f"frames_per_batch ({self.frames_per_batch}) must be divisible by "
-                f"num_minibatches ({self.num_minibatches})"
-            )
-
-
-ALGORITHM_CONFIGS: dict[str, type] = {
-    "random_search": RandomSearchConfig,
-    "map_elites": MAPElitesConfig,
-    "ppo": PPOConfig,
-}
-"""The section type of each `algorithm.name`."""
+def algorithm_section(name: str) -> type:
+    """The dataclass of the `algorithm:` section for `algorithm.name` (its class's `Config`
+    and `name`); see `hexrl.algorithms.register_algorithm`."""
+    return _section_type(name)
 
 
 @dataclass
@@ -297,8 +188,12 @@ class EarlyStopConfig:
 class RunConfig:
     """One training run."""
 
-    algorithm: Any = field(default_factory=RandomSearchConfig)
-    """The algorithm's section; its `name` picks its type (`ALGORITHM_CONFIGS`)."""
+    algorithm: Any = field(default_factory=lambda: algorithm_section("random_search")())
+    """The algorithm's section; its `name` picks its class (`hexrl.algorithms.get_algorithm`),
+    whose `Config` gives the other keys."""
+    plugins: list[str] = field(default_factory=list)
+    """Modules imported before the config is read: each may register algorithms, robots or
+    backends (`hexrl.algorithms.register_algorithm`), which the config may then name."""
     seed: int = 0
     """Seeds every generator: python, numpy, torch, the algorithm's and the env's."""
     total_frames: int = 10_000_000
@@ -317,17 +212,18 @@ class RunConfig:
 
     def check_sections(self) -> None:
         """Checks what ties two sections together (the defaults alone need not fit)."""
-        if self.env.name != "hexapod" and not isinstance(self.algorithm, PPOConfig):
+        cls = get_algorithm(self.algorithm.name)
+        if self.env.is_gym and cls.needs_task_env:
             raise ValueError(
-                f"env.name {self.env.name!r} needs algorithm.name 'ppo': "
-                f"{self.algorithm.name} evolves hexapod controllers"
+                f"env.name {self.env.name!r} is not a task env (no fitness or descriptor per "
+                f"episode): algorithm {self.algorithm.name!r} needs one of {available_robots()}"
             )
-        if isinstance(self.algorithm, PPOConfig):
-            batch, n = self.algorithm.frames_per_batch, self.env.num_envs
-            if batch % n:
-                raise ValueError(
-                    f"algorithm.frames_per_batch ({batch}) must be a multiple of env.num_envs ({n})"
-                )
+        check = getattr(self.algorithm, "check_num_envs", None)  # PPO's batch against N
+        if check is not None:
+            try:
+                check(self.env.num_envs, "env.num_envs")
+            except ValueError as error:
+                raise ValueError(f"algorithm.{error}") from None
 
 
 def load_config(path: str | Path, overrides: Sequence[str] = ()) -> RunConfig:
@@ -405,11 +301,21 @@ def config_to_yaml(config: RunConfig) -> str:
 def _algorithm_name(layers: list[tuple[str, dict]]) -> tuple[str, str]:
     name, source = "random_search", "default"
     for where, data in layers:
+        plugins = data.get("plugins")
+        if plugins:
+            if not (isinstance(plugins, list) and all(isinstance(m, str) for m in plugins)):
+                raise ConfigError(
+                    f"{where}: plugins must be a list of module names, got {plugins!r}"
+                )
+            try:
+                import_plugins(plugins)
+            except ValueError as error:
+                raise ConfigError(f"{where}: {error}") from None
         section = data.get("algorithm")
         if isinstance(section, dict) and "name" in section:
             name, source = section["name"], where
     try:
-        check_choice("algorithm.name", name, ALGORITHM_CONFIGS)
+        check_choice("algorithm.name", name, available_algorithms())
     except ValueError as error:
         raise ConfigError(f"{source}: {error}") from None
     return name, source
@@ -417,7 +323,7 @@ def _algorithm_name(layers: list[tuple[str, dict]]) -> tuple[str, str]:
 
 def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
     name, _ = _algorithm_name(layers)
-    merged: DictConfig = OmegaConf.structured(RunConfig(algorithm=ALGORITHM_CONFIGS[name]()))
+    merged: DictConfig = OmegaConf.structured(RunConfig(algorithm=algorithm_section(name)()))
     for source, data in layers:
         data = _integral_floats_to_int(data, RunConfig, name)
         try:
@@ -468,7 +374,7 @@ def _integral_floats_to_int(data: Any, schema: type, algorithm: str) -> Any:
     for key, value in data.items():
         hint = hints.get(key)
         if key == "algorithm" and schema is RunConfig:
-            hint = ALGORITHM_CONFIGS[algorithm]
+            hint = algorithm_section(algorithm)
         if dataclasses.is_dataclass(hint):
             value = _integral_floats_to_int(value, hint, algorithm)
         elif hint in (int, int | None) and isinstance(value, float) and value.is_integer():

@@ -14,9 +14,10 @@ The points keep TorchRL's `Trainer` names where they mean the same thing:
 A hook with state of its own returns it from `state_dict()` and gets it back in
 `load_state_dict()`. Writing one takes a few lines:
 
-    >>> class PrintBest(Hook):
+    >>> class PrintHeadline(Hook):
     ...     def post_steps_log(self, trainer, metrics):
-    ...         print(f"{trainer.frames} frames: {metrics['train/best_distance']:.2f} m")
+    ...         name = trainer.algorithm.headline()  # e.g. train/best_distance
+    ...         print(f"{trainer.frames} frames: {name} {metrics.get(name, float('nan')):.2f}")
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from tqdm.auto import tqdm
 from hexrl._checks import check_choice, check_positive_int
 from hexrl.algorithms.evaluation import evaluate_policy
 from hexrl.checkpoint import write_atomic
-from hexrl.envs import EPISODE_STEPS, HexapodEnv
+from hexrl.envs.contract import is_task_env
 
 if TYPE_CHECKING:
     from torchrl.envs import EnvBase
@@ -240,16 +241,19 @@ class Progress(Hook):
     Silent when stderr is not a terminal (tqdm's `disable=None`), so logs stay clean.
 
     Args:
-        metric: the metric shown after the bar.
+        metric: the metric shown after the bar; default the algorithm's headline metric
+            (`Algorithm.headline()`, e.g. `train/best_distance` for MAP-Elites on a robot).
         disable: True hides the bar, False forces it; None decides by the terminal.
     """
 
-    def __init__(self, metric: str = "train/best_distance", *, disable: bool | None = None):
+    def __init__(self, metric: str | None = None, *, disable: bool | None = None):
         self.metric = metric
         self.disable = disable
         self._bar = None
 
     def setup(self, trainer: Trainer) -> None:
+        if self.metric is None:
+            self.metric = trainer.algorithm.headline()
         self._bar = tqdm(
             total=trainer.total_frames,
             initial=trainer.frames,
@@ -297,20 +301,22 @@ class Evaluation(Hook):
     """Every `every` frames, runs the algorithm's current (deterministic) policy for
     `episodes` episodes and returns `eval/<metric>` (their mean) and `eval/<metric>_min`.
 
-    By default the evaluation env copies the training env's controller, backend and reset
-    noise, and the metric is the hexapod's distance in metres. It is reseeded with `seed`
-    before each evaluation: every evaluation starts from the same states, so the numbers are
-    comparable across time and bitwise reproducible. Its frames are not charged to the budget.
+    By default the evaluation env is the training task env's copy with `episodes` envs
+    (`env.like`: the same robot, controller, backend and reset noise), and the metric is its
+    fitness (the robots': distance in metres). It is reseeded with `seed` before each
+    evaluation: every evaluation starts from the same states, so the numbers are comparable
+    across time and bitwise reproducible. Its frames are not charged to the budget.
 
     Args:
         every: frames between evaluations.
         episodes: episodes per evaluation (one env each).
         seed: the evaluation env's seed.
-        make_env: builds the evaluation env of batch `[episodes]` from `episodes`; default: a
-            `HexapodEnv` like the training one.
-        fitness_key: where that env reports an episode's score at its `done`.
-        metric: the metric's name after `eval/`.
-        max_steps: the longest episode.
+        make_env: builds the evaluation env of batch `[episodes]` from `episodes`; default the
+            training env's `like(episodes)`; needed for an env off the task contract.
+        fitness_key: where that env reports an episode's score at its `done`; default the
+            task env's `fitness_key`.
+        metric: the metric's name after `eval/`; default `fitness_key`.
+        max_steps: the longest episode; default the task env's `episode_steps`.
     """
 
     def __init__(
@@ -320,13 +326,14 @@ class Evaluation(Hook):
         episodes: int = 1,
         seed: int = 0,
         make_env: Callable[[int], EnvBase] | None = None,
-        fitness_key: str = "distance",
-        metric: str = "distance",
-        max_steps: int = EPISODE_STEPS,
+        fitness_key: str | None = None,
+        metric: str | None = None,
+        max_steps: int | None = None,
     ) -> None:
         self.schedule = _Every("every", every)
         check_positive_int("episodes", episodes)
-        check_positive_int("max_steps", max_steps)
+        if max_steps is not None:
+            check_positive_int("max_steps", max_steps)
         self.episodes = episodes
         self.seed = seed
         self.make_env = make_env
@@ -336,15 +343,23 @@ class Evaluation(Hook):
     def setup(self, trainer: Trainer) -> None:
         if self.make_env is not None:
             self.env = self.make_env(self.episodes)
-            return
-        train_env = trainer.algorithm.env
-        self.env = HexapodEnv(
-            controller=train_env.controller,
-            num_envs=self.episodes,
-            backend=train_env.backend_name,
-            reset_noise_scale=train_env.task.reset_noise_scale,
-            device=train_env.device,
-        )
+        else:
+            train_env = trainer.algorithm.env
+            if not is_task_env(train_env):
+                raise ValueError(
+                    f"Evaluation needs make_env for {type(train_env).__name__}, which does not "
+                    "implement the task contract (hexrl.envs.contract)"
+                )
+            self.env = train_env.like(self.episodes)
+        task = is_task_env(self.env)
+        self.fitness_key = self.fitness_key or (self.env.fitness_key if task else None)
+        self.max_steps = self.max_steps or (self.env.episode_steps if task else None)
+        if self.fitness_key is None or self.max_steps is None:
+            raise ValueError(
+                f"Evaluation needs fitness_key and max_steps for {type(self.env).__name__}, "
+                "which does not implement the task contract (hexrl.envs.contract)"
+            )
+        self.metric = self.metric or self.fitness_key
 
     def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
         if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):

@@ -13,7 +13,9 @@ distance, are bitwise the same whether it ran in a population, alone, or one ste
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import torch
 from torch import nn
@@ -54,19 +56,27 @@ class MLPPolicy(nn.Module):
     bitwise equal to the same parameters evaluated in an `MLP` population, and it compiles with
     `torch.jit.script` for use without hexrl. Hidden layers are tanh; `head` is "tanh" or
     "linear" (see `HEADS`).
+
+    With `exact=False` the layers are computed as matrix products (`torch.nn.functional.linear`,
+    as `nn.Linear` does), which train faster and round by batch shape: PPO trains its networks
+    so, and its `policy()` is the same module switched back to `exact=True`.
     """
 
-    def __init__(self, sizes: list[int], head: str = "tanh") -> None:
+    def __init__(self, sizes: list[int], head: str = "tanh", *, exact: bool = True) -> None:
         super().__init__()
         check_choice("head", head, HEADS)
         self.layers = nn.ModuleList(nn.Linear(i, o) for i, o in itertools.pairwise(sizes))
         self.head = head
+        self.exact = exact
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         h = observation
         last = len(self.layers) - 1
         for k, layer in enumerate(self.layers):
-            h = linear(h, layer.weight, layer.bias)
+            if self.exact:
+                h = linear(h, layer.weight, layer.bias)
+            else:
+                h = nn.functional.linear(h, layer.weight, layer.bias)
             if k < last or self.head == "tanh":
                 h = torch.tanh(h)
         return h
@@ -167,6 +177,55 @@ class MLP:
         return net.requires_grad_(False)
 
 
+class PopulationPolicy(nn.Module):
+    """P policies of one `MLP` family as one module over N env slots: env slot i acts with
+    row i of a `[N, n]` parameter buffer, so a TorchRL collector steps a whole population.
+
+    Observations `[N, O]` to actions `[N, A]`, bitwise equal to each row's `MLP.module`.
+
+    Args:
+        mlp: the policies' architecture.
+        num_slots: N, the env batch it acts for.
+
+    Examples:
+        >>> mlp = MLP(1, 2, [3])
+        >>> population = PopulationPolicy(mlp, num_slots=4)
+        >>> population.set_population(torch.randn(3, mlp.num_params))  # the last row pads
+        >>> population(torch.zeros(4, 1)).shape
+        torch.Size([4, 2])
+    """
+
+    def __init__(self, mlp: MLP, num_slots: int) -> None:
+        super().__init__()
+        check_positive_int("num_slots", num_slots)
+        self.mlp = mlp
+        self.register_buffer("params", torch.zeros(num_slots, mlp.num_params))
+
+    def set_population(self, params: torch.Tensor) -> None:
+        """Loads `[P, n]` parameters, P <= N, in place; slots past P repeat the last row.
+
+        Raises:
+            ValueError: `params` is not `[P, n]` with 1 <= P <= N.
+        """
+        n = self.params.shape[0]
+        if not (
+            params.dim() == 2
+            and 1 <= params.shape[0] <= n
+            and params.shape[1] == self.mlp.num_params
+        ):
+            raise ValueError(
+                f"params must have shape [P, {self.mlp.num_params}] with 1 <= P <= {n}, "
+                f"got {list(params.shape)}"
+            )
+        p = params.shape[0]
+        with torch.no_grad():
+            self.params[:p].copy_(params)
+            self.params[p:].copy_(params[-1:].expand(n - p, -1))
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.mlp(self.params, observation[:, None, :])[:, 0]
+
+
 class NormalizedPolicy(nn.Module):
     """A policy behind a frozen observation normalisation, as PPO trained it.
 
@@ -192,4 +251,68 @@ class NormalizedPolicy(nn.Module):
         return self.policy(scaled.clamp(-self.clip, self.clip).to(observation.dtype))
 
 
-__all__ = ["HEADS", "MLP", "MLPPolicy", "NormalizedPolicy", "linear"]
+EXPORT_FORMATS = ("torchscript", "state_dict")
+"""`export_policy`'s formats."""
+
+
+def export_policy(
+    policy: nn.Module, path: str | Path, *, format: str = "torchscript", observation: str = ""
+) -> Path:
+    """Writes an `MLPPolicy` (or a `NormalizedPolicy` over one) as a file that loads without
+    hexrl, atomically.
+
+    Args:
+        policy: what `Algorithm.policy()` returns.
+        path: the file to write.
+        format: "torchscript" (`torch.jit.load` runs it, the same arithmetic) or "state_dict"
+            (`{"state_dict", "layers", "activation", "head", "observation"}`, plus
+            `"observation_norm"` `{mean, std, clip}` behind a normalisation: the network sees
+            `clamp((obs - mean) / std, -clip, clip)`); its state dict loads into the
+            `nn.Sequential` of `MLPPolicy.to_sequential()`.
+        observation: what the policy observes (e.g. "clock", "joint_angles"), recorded in the
+            state-dict format.
+
+    Raises:
+        ValueError: an unknown format, or a policy that is not an (optionally normalised)
+            `MLPPolicy`.
+    """
+    from hexrl.checkpoint import write_atomic
+
+    check_choice("format", format, EXPORT_FORMATS)
+    net = policy.policy if isinstance(policy, NormalizedPolicy) else policy
+    if not isinstance(net, MLPPolicy):
+        raise ValueError(
+            f"policy must be an MLPPolicy or a NormalizedPolicy over one, got {policy!r}"
+        )
+    path = Path(path)
+    if format == "torchscript":
+        with warnings.catch_warnings():
+            # TorchScript is deprecated in torch 2.13, but it is still the one format that
+            # loads with nothing but torch (`torch.jit.load`) and runs the same arithmetic.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            scripted = torch.jit.script(policy)
+            write_atomic(path, lambda f: torch.jit.save(scripted, f))
+        return path
+    payload = {
+        "state_dict": net.to_sequential().state_dict(),
+        "layers": [[m.in_features, m.out_features] for m in net.layers],
+        "activation": "tanh",
+        "head": net.head,
+        "observation": observation,
+    }
+    if isinstance(policy, NormalizedPolicy):
+        payload["observation_norm"] = {"mean": policy.mean, "std": policy.std, "clip": policy.clip}
+    write_atomic(path, lambda f: torch.save(payload, f))
+    return path
+
+
+__all__ = [
+    "EXPORT_FORMATS",
+    "HEADS",
+    "MLP",
+    "MLPPolicy",
+    "NormalizedPolicy",
+    "PopulationPolicy",
+    "export_policy",
+    "linear",
+]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,12 +40,12 @@ class Trainer:
 
     Examples:
         >>> import hexrl
-        >>> env = hexrl.make_env("hexapod", controller="open_loop", num_envs=4, num_threads=1)
+        >>> env = hexrl.make_env("ant", controller="open_loop", num_envs=4, num_threads=1)
         >>> search = hexrl.algorithms.RandomSearch(env, hidden=[2, 2], population_size=4)
-        >>> trainer = hexrl.Trainer(search, total_frames=2000, seed=0)
+        >>> trainer = hexrl.Trainer(search, total_frames=2500, seed=0)
         >>> metrics = trainer.train()
-        >>> trainer.frames, trainer.iteration
-        (2664, 2)
+        >>> trainer.frames, trainer.iteration  # 4 episodes of 250 frames per step
+        (3000, 3)
     """
 
     def __init__(
@@ -247,22 +247,25 @@ class Trainer:
         algorithm: Algorithm | None = None,
         hooks: Sequence[Hook] | None = None,
         total_frames: int | None = None,
+        build: Callable[[dict[str, Any]], tuple[Algorithm, list[Hook]]] | None = None,
     ) -> Trainer:
         """Continues a run from its newest readable checkpoint.
 
-        A run built from a config is rebuilt from the config saved in the checkpoint; one
+        A run built from a config is rebuilt from the config saved in the checkpoint by
+        `build` (`hexrl.builders.build_run`; `hexrl.builders.resume(run_dir)` passes it); one
         composed in Python needs `algorithm` and `hooks` built as they were the first time.
         Call `train()` on the result.
 
         Args:
             run_dir: the run's directory.
-            algorithm: the algorithm to load the state into; default: built from the config.
-            hooks: the hooks; default: built from the config (or none, with `algorithm`).
+            algorithm: the algorithm to load the state into; default: `build(config)`.
+            hooks: the hooks; default: `build(config)`'s (or none, with `algorithm`).
             total_frames: a new budget; default: the checkpoint's.
+            build: turns the checkpoint's config into the algorithm and hooks.
 
         Raises:
             CheckpointError: the run has no readable checkpoint.
-            ValueError: the run was composed in Python and `algorithm` was not given.
+            ValueError: neither `algorithm` nor (for a run with a config) `build` was given.
         """
         path, payload = checkpoint.load_latest(run_dir)
         counters = payload["trainer"]
@@ -273,9 +276,13 @@ class Trainer:
                     f"{path} has no config (the run was composed in Python): pass the "
                     "algorithm and hooks to Trainer.resume(run_dir, algorithm=..., hooks=...)"
                 )
-            from hexrl.builders import build_run  # the builders import this module
-
-            algorithm, built_hooks = build_run(config)
+            if build is None:
+                raise ValueError(
+                    f"{path} was built from a config: resume it with "
+                    "hexrl.builders.resume(run_dir), or pass build=hexrl.builders.build_run "
+                    "(or algorithm=...)"
+                )
+            algorithm, built_hooks = build(config)
             hooks = built_hooks if hooks is None else hooks
         trainer = cls(
             algorithm,

@@ -7,6 +7,8 @@ import torch
 
 import hexrl
 
+collect_ignore = ["data"]  # plugin modules the tests import under their own names
+
 
 def random_actions(batch: int, steps: int, seed: int = 0, scale: float = 1.0) -> torch.Tensor:
     """`[batch, steps, 18]` float32 actions, uniform in [-scale, scale]."""

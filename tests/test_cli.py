@@ -200,7 +200,7 @@ def test_map_elites_runs_and_exports_cells_and_its_picture(tmp_path, capsys, tin
     assert main(["export", str(run_dir), "--cell", str(cell), "-o", str(tmp_path / "c.pt")]) == 0
     capsys.readouterr()
     assert main(["export", str(tiny_run), "--format", "picture"]) == 2
-    assert "--format picture needs a MAP-Elites run" in capsys.readouterr().err
+    assert "--format picture needs an algorithm that keeps a picture" in capsys.readouterr().err
     empty = int((~torch.isfinite(fitness)).nonzero()[0])
     assert main(["evaluate", str(run_dir), "--cell", str(empty)]) == 2
     assert f"cell {empty} holds no elite" in capsys.readouterr().err

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from hexrl.algorithms import RandomSearchConfig
 from hexrl.config import (
     ConfigError,
-    RandomSearchConfig,
     RunConfig,
     config_from_dict,
     config_to_dict,
@@ -28,10 +28,10 @@ OPEN_LOOP = CONFIGS / "random_search" / "open_loop.yaml"
 def test_every_shipped_config_loads(path):
     config = load_config(path)
     assert isinstance(config, RunConfig)
-    if config.env.name == "hexapod":
-        assert config.env.controller in path.stem
-    else:
+    if config.env.is_gym:
         assert path.stem.startswith("gym")
+    else:  # named after the controller (the hexapod's) or the robot
+        assert path.stem in (config.env.controller, config.env.name)
 
 
 PPO_CLOSED_LOOP = CONFIGS / "ppo" / "closed_loop.yaml"
@@ -69,7 +69,10 @@ def test_overrides_apply_and_floats_like_2e7_become_ints():
     config = load_config(OPEN_LOOP, ["seed=3", "total_frames=2e7", "algorithm.hidden=[3,3]"])
     assert config.seed == 3 and config.total_frames == 20_000_000
     assert isinstance(config.total_frames, int) and config.algorithm.hidden == [3, 3]
-    assert isinstance(config.algorithm, RandomSearchConfig)
+    assert (
+        isinstance(config.algorithm, RandomSearchConfig)
+        and config.algorithm.name == "random_search"
+    )
 
 
 def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
@@ -92,7 +95,10 @@ def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
             ["env.controler=open_loop"],
             r"unknown key 'env.controler'; did you mean 'env.controller'",
         ),
-        (["colour=red"], r"unknown key 'colour' \(valid keys here: \['algorithm', 'seed'"),
+        (
+            ["colour=red"],
+            r"unknown key 'colour' \(valid keys here: \['algorithm', 'plugins', 'seed'",
+        ),
         (
             ["algorithm.population_size=abc"],
             r"algorithm.population_size: Value 'abc' of type 'str' could not be converted to Int",
@@ -107,10 +113,14 @@ def test_the_resolved_config_round_trips_through_yaml_and_dicts(tmp_path):
         (["early_stop.metric=eval/distance"], r"early_stop.metric and threshold go together"),
         (["seed"], r"override 'seed' must look like key=value"),
         (["checkpoint.every=0"], r"checkpoint.every must be >= 1, got 0"),
-        (["env=HalfCheetah-v5"], r"env.name must be 'hexapod' or 'gym:<gymnasium id>'"),
+        (
+            ["env=HalfCheetah-v5"],
+            r"env.name must be one of \['ant', 'hexapod', 'gym:<gymnasium id>'\]",
+        ),
         (
             ["env=gym:HalfCheetah-v5"],
-            r"env.name 'gym:HalfCheetah-v5' needs algorithm.name 'ppo': random_search evolves",
+            r"env.name 'gym:HalfCheetah-v5' is not a task env .*: algorithm 'random_search' needs "
+            r"one of \['ant', 'hexapod'\]",
         ),
         (["env.backend=wrap"], r"env.backend must be one of \['mujoco', 'warp'\].* 'warp'\?"),
         (
@@ -133,8 +143,8 @@ def test_bad_overrides_name_the_key(overrides, message):
             r"frames_per_batch \(32768\) must be divisible by num_minibatches \(30\)",
         ),
         (["env.num_envs=48"], r"frames_per_batch \(32768\) must be a multiple of env.num_envs"),
-        (["algorithm.learning_rate=0"], r"algorithm.learning_rate must be > 0, got 0"),
-        (["algorithm.clip_epsilon=-0.2"], r"algorithm.clip_epsilon must be > 0, got -0.2"),
+        (["algorithm.learning_rate=0"], r"algorithm.learning_rate must be a number > 0, got 0"),
+        (["algorithm.clip_epsilon=-0.2"], r"algorithm.clip_epsilon must be a number > 0, got -0.2"),
         (["algorithm.lmbda=1.5"], r"algorithm.lmbda must be in \[0, 1\], got 1.5"),
     ],
 )

@@ -59,17 +59,18 @@ def test_kill_9_mid_step_then_resume_equals_the_uninterrupted_run(tmp_path):
 
     command = [sys.executable, "-m", "hexrl", "train", str(config_file), f"run_dir={killed_dir}"]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # The kill follows the point the run reports: its first checkpoint (after step 2), which
+    # it writes atomically and then goes straight into step 3 (about a second long).
     deadline = time.monotonic() + 120
     while not checkpoint.list_checkpoints(killed_dir) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)  # into step 3 (a step takes about a second)
+        time.sleep(0.002)
     assert process.poll() is None, "the run ended before it could be killed"
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     killed_at = int(
         json.loads((killed_dir / "metrics.jsonl").read_text().splitlines()[-1])["frames"]
     )
-    assert killed_at < straight.frames
+    assert killed_at == 2 * STEP  # killed in step 3, before it logged anything
 
     resumed = subprocess.run(
         [sys.executable, "-m", "hexrl", "train", "--resume", str(killed_dir)],

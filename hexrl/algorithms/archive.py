@@ -10,12 +10,14 @@ from hexrl._checks import check_positive_int
 
 
 class GridArchive:
-    """A grid over descriptors in [0, 1]^D with `bins` cells per dimension, one elite per cell.
+    """A grid over descriptors in a box, [0, 1]^D by default, with `bins` cells per dimension,
+    one elite per cell.
 
     **Binning** (the sferes2 `qd` branch's grid, hexapod-facts §6.1): dimension k of a
-    descriptor d goes to bin `floor(d_k * (bins - 1) + 1/2)`, i.e. `d_k * (bins - 1)` rounded
-    half up. Bin centres sit at 0, 1/(bins-1), ..., 1, so d = 0 is bin 0, d = 1 is bin
-    bins - 1, and a value exactly on an edge, (j + 1/2)/(bins - 1), goes to the upper bin j + 1.
+    descriptor d, scaled to u_k = (d_k - low_k) / (high_k - low_k) in [0, 1], goes to bin
+    `floor(u_k * (bins - 1) + 1/2)`, i.e. `u_k * (bins - 1)` rounded half up. Bin centres sit
+    at 0, 1/(bins-1), ..., 1, so u = 0 is bin 0, u = 1 is bin bins - 1, and a value exactly on
+    an edge, (j + 1/2)/(bins - 1), goes to the upper bin j + 1.
     With 5 bins the edges are 0.125, 0.375, 0.625, 0.875; with 4, 1/6, 1/2, 5/6. The cell is the
     row-major index of the D bins, dimension 0 most significant.
 
@@ -27,10 +29,12 @@ class GridArchive:
     Args:
         num_params: n, the length of a policy's parameter vector.
         bins: bins per dimension (4 or 5 in the paper: 4,096 or 15,625 cells for D = 6).
-        descriptor_dim: D, 6 per-leg contact fractions for the hexapod.
+        descriptor_dim: D, e.g. 6 per-leg contact fractions for the hexapod, 4 for the Ant.
         qd_offset: subtracted from every elite's fitness in `qd_score`, so that an archive of
             backward walkers does not score below an empty one; 0 by default (distances in
             metres, as pyribs' `qd_score_offset`).
+        low, high: `[D]` bounds of the descriptor space (a task env's `descriptor_bounds`);
+            default 0 and 1.
 
     Examples:
         >>> archive = GridArchive(num_params=3, bins=5)
@@ -44,11 +48,30 @@ class GridArchive:
     """
 
     def __init__(
-        self, *, num_params: int, bins: int, descriptor_dim: int = 6, qd_offset: float = 0.0
+        self,
+        *,
+        num_params: int,
+        bins: int,
+        descriptor_dim: int = 6,
+        qd_offset: float = 0.0,
+        low: torch.Tensor | None = None,
+        high: torch.Tensor | None = None,
     ) -> None:
         check_positive_int("num_params", num_params)
         check_positive_int("bins", bins)
         check_positive_int("descriptor_dim", descriptor_dim)
+        self.low = torch.zeros(descriptor_dim) if low is None else torch.as_tensor(low).float()
+        """`[D]` float32 lower bounds of the descriptor space."""
+        self.high = torch.ones(descriptor_dim) if high is None else torch.as_tensor(high).float()
+        """`[D]` float32 upper bounds."""
+        for name, x in (("low", self.low), ("high", self.high)):
+            if tuple(x.shape) != (descriptor_dim,):
+                raise ValueError(f"{name} must have shape [{descriptor_dim}], got {list(x.shape)}")
+        if not (self.high > self.low).all():
+            raise ValueError(
+                f"high must exceed low in every dimension, got low {self.low.tolist()}, "
+                f"high {self.high.tolist()}"
+            )
         self.num_params = num_params
         self.bins = bins
         self.descriptor_dim = descriptor_dim
@@ -69,8 +92,10 @@ class GridArchive:
         """Candidates refused for a non-finite fitness, over the archive's life."""
 
     def cell_of(self, descriptor: torch.Tensor) -> torch.Tensor:
-        """`[P, D]` descriptors in [0, 1] to `[P]` int64 cell indices (binning above)."""
-        bins = torch.floor(descriptor.to(torch.float64) * (self.bins - 1) + 0.5).to(torch.int64)
+        """`[P, D]` descriptors in [low, high] to `[P]` int64 cell indices (binning above)."""
+        low, high = self.low.to(torch.float64), self.high.to(torch.float64)
+        unit = (descriptor.to(torch.float64) - low) / (high - low)  # exactly d on [0, 1]
+        bins = torch.floor(unit * (self.bins - 1) + 0.5).to(torch.int64)
         return (bins * self._strides).sum(-1)
 
     def _check(self, params: torch.Tensor, fitness: torch.Tensor, descriptor: torch.Tensor) -> None:
@@ -86,11 +111,12 @@ class GridArchive:
         ):
             if tuple(x.shape) != shape:
                 raise ValueError(f"{name} must have shape {list(shape)}, got {list(x.shape)}")
-        outside = ~((descriptor >= 0) & (descriptor <= 1))  # NaN counts as outside
+        outside = ~((descriptor >= self.low) & (descriptor <= self.high))  # NaN is outside
         if outside.any():
             i, k = outside.nonzero()[0].tolist()
             raise ValueError(
-                f"descriptor must lie in [0, 1], got {descriptor[i, k].item()} at [{i}, {k}]"
+                f"descriptor must lie in [{self.low[k].item():g}, {self.high[k].item():g}], got "
+                f"{descriptor[i, k].item()} at [{i}, {k}]"
             )
 
     def insert(
@@ -101,14 +127,15 @@ class GridArchive:
         Args:
             params: `[P, n]` flat policy parameters.
             fitness: `[P]` distance walked along x, metres.
-            descriptor: `[P, D]` per-leg contact fractions in [0, 1].
+            descriptor: `[P, D]` descriptors in [low, high] (the robots': per-leg contact
+                fractions in [0, 1]).
 
         Returns:
             `[P]` bool, True where the candidate became an elite.
 
         Raises:
             ValueError: a shape differs from `[P, n]`, `[P]`, `[P, D]`, or a descriptor lies
-                outside [0, 1] (or is NaN).
+                outside [low, high] (or is NaN).
         """
         self._check(params, fitness, descriptor)
         fitness = fitness.to(torch.float32)

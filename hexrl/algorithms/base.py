@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import abc
-from typing import Any
+import dataclasses
+import difflib
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 from torch import nn
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 class Algorithm(abc.ABC):
@@ -15,24 +20,71 @@ class Algorithm(abc.ABC):
     The trainer reads `frames` after each step to charge the budget, seeds the algorithm with
     `set_seed` before the first step, and checkpoints it through `state_dict`. Subclasses set
     `env`, keep `frames` up to date and implement the abstract methods.
+
+    An algorithm's parameters are defined once, as the fields of its `Config` dataclass (with
+    their defaults, docs and checks in `__post_init__`): the constructor takes them as keyword
+    arguments (`self.config = self.configure(params)`), and a run config's `algorithm:`
+    section holds the same fields. `hexrl.algorithms.register_algorithm` makes the class a
+    run config's `algorithm.name`.
     """
 
+    Config: ClassVar[type]
+    """The dataclass of the algorithm's parameters."""
+    needs_task_env: ClassVar[bool] = True
+    """Whether it reads the env's fitness and descriptor (`hexrl.envs.contract`); False for
+    one that needs only the specs and rewards (PPO), which then also trains on Gymnasium envs."""
     env: Any
-    """The training environment (a `HexapodEnv`); evaluation hooks copy its settings."""
+    """The training environment; evaluation hooks copy its settings (`env.like`)."""
     frames: int = 0
     """Frames spent so far, the one cost unit shared by all algorithms."""
+
+    @classmethod
+    def configure(cls, params: dict[str, Any]) -> Any:
+        """`cls.Config(**params)`, with an unknown name an error that lists the valid ones.
+
+        Raises:
+            TypeError: a name that is not a field of `Config`.
+            ValueError: a value its checks refuse.
+        """
+        fields = [f.name for f in dataclasses.fields(cls.Config)]
+        for name in params:
+            if name not in fields:
+                hint = difflib.get_close_matches(name, fields, n=1)
+                suggestion = f"; did you mean {hint[0]!r}?" if hint else ""
+                raise TypeError(
+                    f"{cls.__name__} got an unknown parameter {name!r}{suggestion} "
+                    f"(its parameters: {fields})"
+                )
+        return cls.Config(**params)
+
+    @classmethod
+    def headline_metric(cls, fitness: str) -> str:
+        """The metric a run of it is judged by (the progress bar's, and a comparison's),
+        given the env's fitness name (e.g. "distance", or "return" off the task contract):
+        by default the best fitness found, `train/best_<fitness>`."""
+        return f"train/best_{fitness}"
+
+    def headline(self) -> str:
+        """`headline_metric` for this algorithm's env: its fitness key if it is a task env,
+        "return" otherwise."""
+        from hexrl.envs.contract import is_task_env
+
+        fitness = self.env.fitness_key if is_task_env(self.env) else "return"
+        return type(self).headline_metric(fitness)
 
     @abc.abstractmethod
     def step(self) -> dict[str, float]:
         """Spends some frames and returns this step's metrics, tagged `group/name`."""
 
     @abc.abstractmethod
-    def policy(self) -> nn.Module:
-        """The current best policy: a module from observations `[..., O]` to actions
-        `[..., 18]`, independent of the algorithm's later steps.
+    def policy(self, cell: int | None = None) -> nn.Module:
+        """The current best policy (or, for an algorithm that keeps many, the one of `cell`):
+        a module from observations `[..., O]` to actions `[..., A]`, independent of the
+        algorithm's later steps.
 
         Raises:
             RuntimeError: there is no policy yet (before the first step).
+            ValueError: a `cell` for an algorithm that keeps one policy, or an empty cell.
         """
 
     @abc.abstractmethod
@@ -56,3 +108,17 @@ class Algorithm(abc.ABC):
     def images(self) -> dict[str, torch.Tensor]:
         """Pictures worth logging now, as `[3, H, W]` float tensors in [0, 1]; none by default."""
         return {}
+
+    def figure(self, *, title: str = "") -> Figure | None:
+        """A picture of what the algorithm keeps, as a matplotlib `Figure` (MAP-Elites: its
+        archive), for `hexrl export --format picture`; None by default."""
+        return None
+
+    def close(self) -> None:  # noqa: B027 (optional hook: most algorithms hold nothing to free)
+        """Frees what the algorithm holds beside its env (collectors, worker processes)."""
+
+    def _one_policy(self, cell: int | None) -> None:
+        if cell is not None:
+            raise ValueError(
+                f"{type(self).__name__} keeps one policy: it has no cells, got cell={cell}"
+            )

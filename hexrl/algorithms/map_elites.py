@@ -2,23 +2,74 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
-from hexrl._checks import check_choice, check_positive_int, check_positive_number
+from hexrl._checks import check_choice
 from hexrl.algorithms import operators
+from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import Algorithm
-from hexrl.algorithms.evaluation import evaluate
-from hexrl.algorithms.picture import archive_image
-from hexrl.envs import EPISODE_STEPS, HexapodEnv
-from hexrl.envs.physics import NUM_JOINTS, NUM_LEGS
-from hexrl.envs.task import observation_dim
+from hexrl.algorithms.evaluation import Evaluator
+from hexrl.envs.contract import (
+    action_dim,
+    descriptor_bounds,
+    descriptor_dim,
+    observation_dim,
+    require_task_env,
+)
 from hexrl.policies import MLP
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from hexrl.envs.contract import TaskEnv
+
 MUTATIONS = ("polynomial", "gaussian", "iso_line")
+
+
+@dataclass
+class MAPElitesConfig:
+    """`MAPElites`' parameters; the defaults are the paper's selected closed-loop settings."""
+
+    hidden: list[int] = field(default_factory=lambda: [4, 5])
+    """The MLP's hidden widths (the paper's closed-loop net is [4, 5])."""
+    bins: int = 4
+    """Archive bins per descriptor dimension ("base" in the paper's table): for the hexapod's
+    6-D descriptor 4 gives 4,096 cells (the paper's selected "base 4"), 5 gives 15,625."""
+    batch_size: int = 200
+    """Evaluations per generation (200, as the paper's frame counts imply)."""
+    initial_batches: int = 2
+    """Random batches evaluated by the first step (sferes2's qd branch: 2 x 200)."""
+    mutation: str = "polynomial"
+    """"polynomial" (sferes2's), "gaussian" or "iso_line"."""
+    mutation_rate: float = 0.188637
+    """Per-gene mutation probability of the polynomial and Gaussian mutations (paper:
+    0.0891977 open loop, 0.188637 closed loop)."""
+    eta: float = 10.0
+    """Polynomial mutation's distribution index (10, the lab's template)."""
+    sigma: float = 0.05
+    """Gaussian mutation's deviation, in gene units."""
+    sigma_iso: float = 0.01
+    """iso+line's isotropic deviation."""
+    sigma_line: float = 0.2
+    """iso+line's deviation along the line."""
+    param_range: float = 1.0
+    """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
+
+    def __post_init__(self) -> None:
+        check_hidden(self.hidden)
+        for name in ("bins", "batch_size", "initial_batches"):
+            at_least(name, getattr(self, name), 1, integer=True)
+        check_choice("mutation", self.mutation, MUTATIONS)
+        if not 0 <= self.mutation_rate <= 1:
+            raise ValueError(f"mutation_rate must be in [0, 1], got {self.mutation_rate}")
+        for name in ("eta", "sigma", "sigma_iso", "sigma_line"):
+            at_least(name, getattr(self, name), 0)
+        at_least("param_range", self.param_range, 0, strict=True)
 
 
 class MAPElites(Algorithm):
@@ -30,73 +81,53 @@ class MAPElites(Algorithm):
     the archive. Genes live in [0, 1] and map to parameters in [-param_range, param_range]
     (hexapod-facts §8.3); the archive stores the parameters, so an elite is a policy as is.
 
+    It reads the env through the task contract (`hexrl.envs.contract`) only: the policy's
+    sizes come from the env's specs, the archive's dimensions and bounds from its descriptor's
+    spec, the fitness and descriptor from its keys, the frames from `frames_per_episode`.
+
     Args:
-        env: the training env; its controller fixes the policy's input.
-        hidden: the MLP's hidden widths; default `[4, 5]`, the paper's closed-loop net.
-        bins: archive bins per leg (4: 4,096 cells, the paper's selected "base 4"; or 5).
-        batch_size: evaluations per generation (200, as the paper's frame counts imply).
-        initial_batches: random batches evaluated by the first step.
-        mutation: "polynomial" (sferes2's, the default), "gaussian" or "iso_line".
-        mutation_rate: per-gene probability for the polynomial and Gaussian mutations.
-        eta: polynomial mutation's distribution index (10, the lab's template).
-        sigma: Gaussian mutation's deviation, in gene units.
-        sigma_iso, sigma_line: iso+line's deviations.
-        param_range: parameters lie in [-param_range, param_range].
+        env: the training env, a task env; its controller fixes the policy's input.
         seed: seeds the sampling; `set_seed` (which the trainer calls) reseeds it and the env.
+        **params: the fields of `MAPElitesConfig` (`hidden`, `bins`, `batch_size`,
+            `initial_batches`, `mutation`, `mutation_rate`, `eta`, `sigma`, `sigma_iso`,
+            `sigma_line`, `param_range`).
 
     Examples:
-        >>> from hexrl.envs import HexapodEnv
-        >>> env = HexapodEnv(controller="open_loop", num_envs=4, num_threads=1)
+        >>> from hexrl.envs import LocomotionEnv
+        >>> env = LocomotionEnv(controller="open_loop", num_envs=4, num_threads=1)
         >>> me = MAPElites(env, hidden=[2, 2], batch_size=4, seed=0)
         >>> _ = me.step(); _ = me.step()
         >>> me.frames, me.generation, me.archive.num_elites > 0
         (3996, 1, True)
     """
 
-    def __init__(
-        self,
-        env: HexapodEnv,
-        *,
-        hidden: list[int] | None = None,
-        bins: int = 4,
-        batch_size: int = 200,
-        initial_batches: int = 2,
-        mutation: str = "polynomial",
-        mutation_rate: float = 0.188637,
-        eta: float = 10.0,
-        sigma: float = 0.05,
-        sigma_iso: float = 0.01,
-        sigma_line: float = 0.2,
-        param_range: float = 1.0,
-        seed: int | None = None,
-    ) -> None:
-        check_positive_int("batch_size", batch_size)
-        check_positive_int("initial_batches", initial_batches)
-        check_choice("mutation", mutation, MUTATIONS)
-        check_positive_number("param_range", param_range)
-        self.env = env
-        self.mlp = MLP(observation_dim(env.controller), NUM_JOINTS, hidden or [4, 5])
+    Config = MAPElitesConfig
+
+    def __init__(self, env: TaskEnv, *, seed: int | None = None, **params: Any) -> None:
+        self.config = self.configure(params)
+        self.env = require_task_env(env, "MAPElites")
+        c = self.config
+        self.mlp = MLP(observation_dim(env), action_dim(env), c.hidden)
+        low, high = descriptor_bounds(env)
         self.archive = GridArchive(
-            num_params=self.mlp.num_params, bins=bins, descriptor_dim=NUM_LEGS
+            num_params=self.mlp.num_params,
+            bins=c.bins,
+            descriptor_dim=descriptor_dim(env),
+            low=low,
+            high=high,
         )
-        self.batch_size = batch_size
-        self.initial_batches = initial_batches
-        self.mutation = mutation
-        if not 0.0 <= mutation_rate <= 1.0:
-            raise ValueError(f"mutation_rate must be in [0, 1], got {mutation_rate}")
-        for name, value in (("eta", eta), ("sigma", sigma), ("sigma_iso", sigma_iso),
-                            ("sigma_line", sigma_line)):  # fmt: skip
-            if not value >= 0:
-                raise ValueError(f"{name} must be >= 0, got {value}")
+        self.fitness_name = env.fitness_key
+        """Metric names use it: `train/best_<fitness_name>`."""
         self._mutation_args = {
-            "polynomial": {"rate": mutation_rate, "eta": eta},
-            "gaussian": {"rate": mutation_rate, "sigma": sigma},
-            "iso_line": {"sigma_iso": sigma_iso, "sigma_line": sigma_line},
-        }[mutation]
-        self.param_range = float(param_range)
+            "polynomial": {"rate": c.mutation_rate, "eta": c.eta},
+            "gaussian": {"rate": c.mutation_rate, "sigma": c.sigma},
+            "iso_line": {"sigma_iso": c.sigma_iso, "sigma_line": c.sigma_line},
+        }[c.mutation]
+        self.param_range = float(c.param_range)
         self.frames = 0
         self.generation = 0
         """Generations after the random start."""
+        self.evaluator = Evaluator(env, self.mlp)
         self._generator = torch.Generator()
         if seed is not None:
             self._generator.manual_seed(seed)
@@ -106,9 +137,10 @@ class MAPElites(Algorithm):
         self.env.set_seed(seed)
 
     def _mutate(self, genes, other, generator) -> torch.Tensor:
-        if self.mutation == "iso_line":
+        mutation = self.config.mutation
+        if mutation == "iso_line":
             return operators.iso_line(genes, other, generator=generator, **self._mutation_args)
-        mutate = getattr(operators, f"{self.mutation}_mutation")
+        mutate = getattr(operators, f"{mutation}_mutation")
         return mutate(genes, generator=generator, **self._mutation_args)
 
     def _to_params(self, genes: torch.Tensor) -> torch.Tensor:
@@ -119,28 +151,29 @@ class MAPElites(Algorithm):
 
     def _offspring(self) -> torch.Tensor:
         """`[B, n]` genes: random ones at the start, mutated elites afterwards."""
-        g = self._generator
+        g, c = self._generator, self.config
         if self.archive.num_elites == 0:
-            shape = (self.initial_batches * self.batch_size, self.mlp.num_params)
+            shape = (c.initial_batches * c.batch_size, self.mlp.num_params)
             return torch.rand(shape, generator=g)
-        parents = self._to_genes(self.archive.sample(self.batch_size, g))
+        parents = self._to_genes(self.archive.sample(c.batch_size, g))
         other = None
-        if self.mutation == "iso_line":
-            other = self._to_genes(self.archive.sample(self.batch_size, g))
+        if c.mutation == "iso_line":
+            other = self._to_genes(self.archive.sample(c.batch_size, g))
         return self._mutate(parents, other, g)
 
     def step(self) -> dict[str, float]:
         if self.archive.num_elites:  # past the random start: this step is a generation
             self.generation += 1
         params = self._to_params(self._offspring())  # [B, n]
-        fitness, descriptor, _ = evaluate(self.env, self.mlp, params)  # [B], [B, 6]
+        fitness, descriptor, _ = self.evaluator(params)  # [B], [B, D]
         rejected = self.archive.num_rejected
         added = self.archive.insert(params, fitness, descriptor)  # [B] bool
-        self.frames += len(params) * EPISODE_STEPS
+        self.frames += len(params) * self.env.frames_per_episode
+        name = self.fitness_name
         return {
             **self.archive.stats(),
-            "train/best_distance": self.archive.max_fitness,
-            "train/distance_max": float(fitness.max()),
+            f"train/best_{name}": self.archive.max_fitness,
+            f"train/{name}_max": float(fitness.max()),
             "me/added": float(added.float().mean()),
             "me/rejected": float(self.archive.num_rejected - rejected),
             "me/generation": float(self.generation),
@@ -164,7 +197,17 @@ class MAPElites(Algorithm):
         return self.archive.fitness[self.archive.filled].sort(descending=True).values
 
     def images(self) -> dict[str, torch.Tensor]:
+        from hexrl.algorithms.picture import archive_image
+
         return {"archive/picture": archive_image(self.archive)}
+
+    def figure(self, *, title: str = "") -> Figure:
+        from hexrl.algorithms.picture import archive_figure
+
+        return archive_figure(self.archive, title=title, fitness=self.fitness_name)
+
+    def close(self) -> None:
+        self.evaluator.close()
 
     def state_dict(self) -> dict[str, Any]:
         return {
@@ -173,6 +216,7 @@ class MAPElites(Algorithm):
             "generator": self._generator.get_state(),
             "archive": self.archive.state_dict(),
             "env": self.env.get_state(),
+            "evaluator": self.evaluator.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -181,3 +225,4 @@ class MAPElites(Algorithm):
         self.generation = state["generation"]
         self._generator.set_state(state["generator"])
         self.env.set_state(state["env"])
+        self.evaluator.load_state_dict(state["evaluator"], state["env"])

@@ -5,21 +5,22 @@ from the env, `GAE` computes advantages once, and `ClipPPOLoss` is minimised for
 passes over `num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`,
 with Adam and a global gradient-norm clip (hexapod-facts §4).
 
-The actor's mean network is the `hexrl.policies.MLP` family with a linear head, so
-`policy()` is an `MLPPolicy` (behind the frozen observation normalisation) that replays,
-exports and renders like an archive elite.
+The actor's mean network is an `hexrl.policies.MLPPolicy` with a linear head (trained in its
+matrix-product mode), so `policy()` is that same module, frozen and exact, behind the frozen
+observation normalisation: it replays, exports and renders like an archive elite.
 """
 
 from __future__ import annotations
 
-import itertools
+import copy
 import math
 import time
 import warnings
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
-from tensordict import TensorDict
+from tensordict import TensorDictBase
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
 from torchrl.collectors import Collector
@@ -30,11 +31,12 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from hexrl._checks import check_positive_int, check_positive_number
+from hexrl.algorithms._collector_state import collector_state, load_collector_state
+from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
-from hexrl.envs import HexapodEnv
+from hexrl.envs.contract import is_task_env
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
-from hexrl.policies import MLP, NormalizedPolicy
+from hexrl.policies import MLPPolicy, NormalizedPolicy
 
 _LOSS_KEYS = (
     "observation",
@@ -47,15 +49,6 @@ _LOSS_KEYS = (
 """What a minibatch needs: `ClipPPOLoss` with precomputed advantages and value clipping."""
 
 
-def _network(sizes: list[int]) -> nn.Sequential:
-    """Linear layers with tanh between them: `MLPPolicy(sizes, head="linear")` as a plain
-    `nn.Sequential` (same parameter order), whose matrix products train faster."""
-    layers: list[nn.Module] = []
-    for i, o in itertools.pairwise(sizes):
-        layers += [nn.Linear(i, o), nn.Tanh()]
-    return nn.Sequential(*layers[:-1])
-
-
 def _continuous_action_dim(env: EnvBase) -> int:
     spec = env.action_spec
     if not (isinstance(spec, Bounded | Unbounded) and spec.dtype.is_floating_point):
@@ -64,6 +57,74 @@ def _continuous_action_dim(env: EnvBase) -> int:
             f"action_spec is {type(spec).__name__} of {spec.dtype}"
         )
     return spec.shape[-1]
+
+
+@dataclass
+class PPOConfig:
+    """`PPO`'s parameters; the defaults are PPO2's, the configs carry the paper's selection."""
+
+    hidden: list[int] = field(default_factory=lambda: [4, 5])
+    """Hidden widths of the policy and the value MLPs."""
+    frames_per_batch: int = 32768
+    """Frames collected per iteration (paper: 32 Ki or 64 Ki); a multiple of the env's N and
+    of `num_minibatches`."""
+    num_minibatches: int = 32
+    """Minibatches per epoch (paper: 32)."""
+    num_epochs: int = 10
+    """Passes over each batch (paper: 10)."""
+    learning_rate: float = 3e-4
+    """Adam's step size, constant (as the paper)."""
+    clip_epsilon: float = 0.2
+    """The clip range of the probability ratio, and of the value change."""
+    value_coeff: float = 0.5
+    """PPO2's `vf_coef`: the loss adds `value_coeff * ½(V - target)²`."""
+    entropy_coeff: float = 0.0
+    """The weight of the entropy bonus (0: none)."""
+    gamma: float = 0.99
+    """The discount."""
+    lmbda: float = 0.95
+    """GAE's λ."""
+    max_grad_norm: float = 0.5
+    """The global gradient-norm clip."""
+    adam_eps: float = 1e-5
+    """Adam's ε (PPO2: 1e-5)."""
+    log_std_init: float = 0.0
+    """The initial log-std of every action."""
+    bootstrap_truncated: bool = False
+    """False (the paper's code): an episode's time limit is treated as terminal, no value is
+    bootstrapped there. True: truncation bootstraps, which is correct for a time limit that
+    the observation does not show."""
+    normalize_observations: bool = True
+    """Running normalisation of observations, clipped to ±10 (frozen in `policy()`)."""
+    normalize_rewards: bool = True
+    """Rewards divided by the running deviation of the discounted return, clipped to ±10."""
+
+    def __post_init__(self) -> None:
+        check_hidden(self.hidden)
+        for name in ("frames_per_batch", "num_minibatches", "num_epochs"):
+            at_least(name, getattr(self, name), 1, integer=True)
+        for name in ("learning_rate", "clip_epsilon", "max_grad_norm", "adam_eps"):
+            at_least(name, getattr(self, name), 0, strict=True)
+        for name in ("value_coeff", "entropy_coeff"):
+            at_least(name, getattr(self, name), 0)
+        for name in ("gamma", "lmbda"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0 <= value <= 1):
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        if self.frames_per_batch % self.num_minibatches:
+            raise ValueError(
+                f"frames_per_batch ({self.frames_per_batch}) must be divisible by "
+                f"num_minibatches ({self.num_minibatches})"
+            )
+
+    def check_num_envs(self, num_envs: int, label: str = "the env's N") -> None:
+        """Raises ValueError unless `frames_per_batch` is a multiple of the env's N (`label`
+        names it in the message)."""
+        if self.frames_per_batch % num_envs:
+            raise ValueError(
+                f"frames_per_batch ({self.frames_per_batch}) must be a multiple of {label} "
+                f"({num_envs})"
+            )
 
 
 class PPO(Algorithm):
@@ -77,115 +138,56 @@ class PPO(Algorithm):
 
     Args:
         env: a TorchRL env with a continuous action spec and an `"observation"` vector, batch
-            `[N]` or `[]` (a `HexapodEnv`, or a Gymnasium env through `hexrl.make_env`); it
-            must clip actions to its range itself, as `HexapodEnv` does.
-        hidden: hidden widths of both networks; default `[4, 5]`.
-        frames_per_batch: frames collected per iteration (paper: 32 Ki or 64 Ki); a multiple
-            of the env's N and of `num_minibatches`.
-        num_minibatches: minibatches per epoch (paper: 32).
-        num_epochs: passes over each batch (paper: 10).
-        learning_rate: Adam's step size, constant.
-        clip_epsilon: the clip range of the probability ratio, and of the value change.
-        value_coeff: PPO2's `vf_coef`: the loss adds `value_coeff * ½(V - target)²`.
-        entropy_coeff: the weight of the entropy bonus (0: none).
-        gamma: the discount.
-        lmbda: GAE's λ.
-        max_grad_norm: the global gradient-norm clip.
-        adam_eps: Adam's ε (PPO2: 1e-5).
-        log_std_init: the initial log-std of every action.
-        bootstrap_truncated: False (the paper's code): an episode's time limit is treated as
-            terminal, no value is bootstrapped there. True: truncation bootstraps, which is
-            correct for a time limit that the observation does not show.
-        normalize_observations: running normalisation of observations, clipped to ±10.
-        normalize_rewards: rewards divided by the running deviation of the discounted return,
-            clipped to ±10.
+            `[N]` or `[]` (a task env such as `HexapodEnv` or `AntEnv`, or a Gymnasium env
+            through `hexrl.make_env`); it must clip actions to its range itself, as the task
+            envs do.
         seed: seeds the initial weights; `set_seed` (which the trainer calls) re-draws them.
+        **params: the fields of `PPOConfig`.
 
     Examples:
-        >>> from hexrl.envs import HexapodEnv
-        >>> env = HexapodEnv(controller="closed_loop", num_envs=4, num_threads=1)
+        >>> from hexrl.envs import LocomotionEnv
+        >>> env = LocomotionEnv(controller="closed_loop", num_envs=4, num_threads=1)
         >>> ppo = PPO(env, hidden=[4, 5], frames_per_batch=64, num_minibatches=2, num_epochs=1)
         >>> metrics = ppo.step()
         >>> ppo.frames, "ppo/policy_loss" in metrics
         (64, True)
     """
 
-    def __init__(
-        self,
-        env: EnvBase,
-        *,
-        hidden: list[int] | None = None,
-        frames_per_batch: int = 32768,
-        num_minibatches: int = 32,
-        num_epochs: int = 10,
-        learning_rate: float = 3e-4,
-        clip_epsilon: float = 0.2,
-        value_coeff: float = 0.5,
-        entropy_coeff: float = 0.0,
-        gamma: float = 0.99,
-        lmbda: float = 0.95,
-        max_grad_norm: float = 0.5,
-        adam_eps: float = 1e-5,
-        log_std_init: float = 0.0,
-        bootstrap_truncated: bool = False,
-        normalize_observations: bool = True,
-        normalize_rewards: bool = True,
-        seed: int | None = None,
-    ) -> None:
-        for name, value in (
-            ("frames_per_batch", frames_per_batch),
-            ("num_minibatches", num_minibatches),
-            ("num_epochs", num_epochs),
-        ):
-            check_positive_int(name, value)
-        for name, value in (
-            ("learning_rate", learning_rate),
-            ("clip_epsilon", clip_epsilon),
-            ("max_grad_norm", max_grad_norm),
-            ("adam_eps", adam_eps),
-        ):
-            check_positive_number(name, value)
-        for name, value in (("value_coeff", value_coeff), ("entropy_coeff", entropy_coeff)):
-            if not (isinstance(value, int | float) and value >= 0):
-                raise ValueError(f"{name} must be a number >= 0, got {value!r}")
-        for name, value in (("gamma", gamma), ("lmbda", lmbda)):
-            if not (isinstance(value, int | float) and 0 <= value <= 1):
-                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+    Config = PPOConfig
+    needs_task_env = False
+
+    def __init__(self, env: EnvBase, *, seed: int | None = None, **params: Any) -> None:
+        self.config = c = self.configure(params)
         num_envs = env.batch_size.numel()
-        if frames_per_batch % num_minibatches:
-            raise ValueError(
-                f"frames_per_batch ({frames_per_batch}) must be divisible by num_minibatches "
-                f"({num_minibatches})"
-            )
-        if frames_per_batch % num_envs:
-            raise ValueError(
-                f"frames_per_batch ({frames_per_batch}) must be a multiple of the env's "
-                f"{num_envs} envs"
-            )
+        c.check_num_envs(num_envs)
+        frames_per_batch, num_minibatches = c.frames_per_batch, c.num_minibatches
+        gamma, lmbda = c.gamma, c.lmbda
         action_dim = _continuous_action_dim(env)
         observation_dim = env.observation_spec["observation"].shape[-1]
         self.env = env
         self.frames = 0
         self.iterations = 0
-        self.hidden = list(hidden or [4, 5])
-        self.mlp = MLP(observation_dim, action_dim, self.hidden, head="linear")
-        """The actor's mean network as a flat-parameter family, as MAP-Elites evolves it."""
+        self.hidden = list(c.hidden)
         self.frames_per_batch = frames_per_batch
-        self.num_minibatches, self.num_epochs = num_minibatches, num_epochs
-        self.learning_rate, self.max_grad_norm = float(learning_rate), float(max_grad_norm)
-        self.log_std_init = float(log_std_init)
+        self.num_minibatches, self.num_epochs = num_minibatches, c.num_epochs
+        self.learning_rate, self.max_grad_norm = float(c.learning_rate), float(c.max_grad_norm)
+        self.log_std_init = float(c.log_std_init)
+        self.fitness_name = env.fitness_key if is_task_env(env) else None
+        """The task env's fitness (its episodes' metrics: `train/<fitness_name>_mean`); None
+        off the task contract (then `train/return_mean`)."""
 
         transforms = [RewardSum()]
-        if normalize_observations:
+        if c.normalize_observations:
             transforms.append(NormalizeObservation((observation_dim,)))
-        if normalize_rewards:
+        if c.normalize_rewards:
             transforms.append(ScaleReward(num_envs, gamma=gamma))
         device = env.device if env.device is not None else torch.device("cpu")
         self.train_env = TransformedEnv(env, Compose(*transforms).to(device), auto_unwrap=False)
         """The env PPO collects from: `env` plus episode returns and the normalisations."""
 
-        self.mean = _network([observation_dim, *self.hidden, action_dim])
-        self.value = _network([observation_dim, *self.hidden, 1])
+        # Matrix products in training; `policy()` is the same network, exact (`MLPPolicy`).
+        self.mean = MLPPolicy([observation_dim, *self.hidden, action_dim], "linear", exact=False)
+        self.value = MLPPolicy([observation_dim, *self.hidden, 1], "linear", exact=False)
         self.scale = AddStateIndependentNormalScale(action_dim, init_value=self.log_std_init)
         for module in (self.mean, self.value, self.scale):
             module.to(device)  # the env's: collection and updates stay on one device
@@ -201,12 +203,12 @@ class PPO(Algorithm):
         self.loss = ClipPPOLoss(
             self.actor,
             self.critic,
-            clip_epsilon=clip_epsilon,
+            clip_epsilon=c.clip_epsilon,
             clip_value=True,
-            entropy_bonus=entropy_coeff > 0,
-            entropy_coeff=entropy_coeff,
+            entropy_bonus=c.entropy_coeff > 0,
+            entropy_coeff=c.entropy_coeff,
             # TorchRL's "l2" is (V - target)² without PPO2's ½.
-            critic_coeff=value_coeff / 2,
+            critic_coeff=c.value_coeff / 2,
             loss_critic_type="l2",
             normalize_advantage=True,
             # Computed once per batch in `step` instead, as PPO2 logs it.
@@ -215,11 +217,11 @@ class PPO(Algorithm):
             functional=False,
         )
         self.gae = GAE(gamma=gamma, lmbda=lmbda, value_network=self.critic)
-        if not bootstrap_truncated:
+        if not c.bootstrap_truncated:
             self.gae.set_keys(terminated="done")
         self._params = list(self.loss.parameters())
         self.optimizer = torch.optim.Adam(
-            self._params, lr=self.learning_rate, eps=adam_eps, fused=True
+            self._params, lr=self.learning_rate, eps=c.adam_eps, fused=True
         )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(frames_per_batch, device=device),
@@ -250,7 +252,7 @@ class PPO(Algorithm):
         else:
             generator.manual_seed(seed)
         for net, head_gain in ((self.mean, 0.01), (self.value, 1.0)):
-            linears = net[::2]
+            linears = net.layers
             for k, linear in enumerate(linears):
                 gain = head_gain if k == len(linears) - 1 else math.sqrt(2)
                 # Drawn on the CPU (the generator's device), then copied to the weights'.
@@ -323,7 +325,7 @@ class PPO(Algorithm):
             "time/collect_seconds": collected - start,
             "time/update_seconds": time.perf_counter() - collected,
         }
-        metrics.update(_episode_metrics(data))
+        metrics.update(_episode_metrics(data, self.fitness_name))
         return metrics
 
     def entropy(self) -> float:
@@ -331,9 +333,15 @@ class PPO(Algorithm):
         log_std = self.scale.state_independent_scale.detach().to(torch.float64)
         return float(log_std.sum() + 0.5 * len(log_std) * (1 + math.log(2 * math.pi)))
 
-    def policy(self) -> nn.Module:
-        params = nn.utils.parameters_to_vector(self.mean.parameters()).detach().cpu()
-        mean = self.mlp.module(params)
+    @classmethod
+    def headline_metric(cls, fitness: str) -> str:
+        """Its training episodes' mean fitness, `train/<fitness>_mean` (the paper's)."""
+        return f"train/{fitness}_mean"
+
+    def policy(self, cell: int | None = None) -> nn.Module:
+        self._one_policy(cell)
+        mean = copy.deepcopy(self.mean).cpu().requires_grad_(False)
+        mean.exact = True
         norm = self._observation_norm()
         if norm is None:
             return mean
@@ -354,12 +362,8 @@ class PPO(Algorithm):
             "critic": self.critic.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "transforms": self.train_env.transform.state_dict(),
-            "env": self.env.get_state() if isinstance(self.env, HexapodEnv) else None,
-            # The collector's carrier is the envs' current step (observations, episode
-            # returns, done flags); TorchRL's `Collector.state_dict` leaves it out, and a
-            # bitwise resume needs it.
-            "carrier": self.collector._carrier.to_dict(),
-            "collector": self.collector.state_dict(),
+            "env": self.env.get_state() if is_task_env(self.env) else None,
+            "collector": collector_state(self.collector),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -368,17 +372,16 @@ class PPO(Algorithm):
         self.critic.load_state_dict(state["critic"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.train_env.transform.load_state_dict(state["transforms"])
-        collector = state["collector"]
-        self.collector._frames, self.collector._iter = collector["frames"], collector["iter"]
         if state["env"] is None:
+            load_collector_state(self.collector, state["collector"], carrier=False)
             self.collector.reset()
             self._fresh_episodes = True
             return
         self.env.set_state(state["env"])
-        self.collector._carrier = TensorDict(state["carrier"], batch_size=self.env.batch_size)
+        load_collector_state(self.collector, state["collector"])
 
 
-def _explained_variance(data: TensorDict) -> float:
+def _explained_variance(data: TensorDictBase) -> float:
     """1 - Var(target - V) / Var(target) over the batch, with the values it was collected
     with (PPO2's diagnostic)."""
     target, value = data["value_target"].flatten(), data["state_value"].flatten()
@@ -386,15 +389,16 @@ def _explained_variance(data: TensorDict) -> float:
     return float("nan") if var == 0 else float(1 - (target - value).var(correction=0) / var)
 
 
-def _episode_metrics(data: TensorDict) -> dict[str, float]:
-    """Mean and max of the episodes that ended in this batch: distance where the env reports
-    one (the hexapod), the undiscounted, unnormalised return otherwise; none if none ended."""
+def _episode_metrics(data: TensorDictBase, fitness: str | None) -> dict[str, float]:
+    """Mean and max of the episodes that ended in this batch: the task env's fitness (the
+    robots' distance), or the undiscounted, unnormalised return off the task contract; none
+    if none ended."""
     done = data["next", "done"].squeeze(-1)
     if not done.any():
         return {}
     name, key = (
-        ("distance", ("next", "distance"))
-        if ("next", "distance") in data.keys(True)
+        (fitness, ("next", fitness))
+        if fitness is not None
         else ("return", ("next", "episode_reward"))
     )
     values = data[key].squeeze(-1)[done]

@@ -2,18 +2,37 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
-from hexrl._checks import check_positive_int, check_positive_number
+from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
-from hexrl.algorithms.evaluation import evaluate
-from hexrl.envs import EPISODE_STEPS, HexapodEnv
-from hexrl.envs.physics import NUM_JOINTS
-from hexrl.envs.task import observation_dim
+from hexrl.algorithms.evaluation import Evaluator
+from hexrl.envs.contract import action_dim, observation_dim, require_task_env
 from hexrl.policies import MLP
+
+if TYPE_CHECKING:
+    from hexrl.envs.contract import TaskEnv
+
+
+@dataclass
+class RandomSearchConfig:
+    """`RandomSearch`'s parameters."""
+
+    hidden: list[int] = field(default_factory=lambda: [4, 5])
+    """The MLP's hidden widths (the paper's closed-loop net is [4, 5])."""
+    population_size: int = 200
+    """P, random policies per step (the paper's MAP-Elites batch is 200)."""
+    param_range: float = 1.0
+    """Parameters are drawn from U(-param_range, param_range)."""
+
+    def __post_init__(self) -> None:
+        check_hidden(self.hidden)
+        at_least("population_size", self.population_size, 1, integer=True)
+        at_least("param_range", self.param_range, 0, strict=True)
 
 
 class RandomSearch(Algorithm):
@@ -21,46 +40,43 @@ class RandomSearch(Algorithm):
 
     Each parameter is drawn from U(-param_range, param_range), the weight range MAP-Elites'
     genes map to (hexapod-facts §8.3), so the two explore the same space. A step evaluates one
-    generation of `population_size` policies for one episode each: 333 frames per policy.
+    generation of `population_size` policies for one episode each, charged the env's
+    `frames_per_episode` (the hexapod's 333) per policy.
 
     Args:
-        env: the training env; its controller fixes the policy's input.
-        hidden: the MLP's hidden widths; default `[4, 5]`, the paper's closed-loop net.
-        population_size: P, policies per step (the paper's MAP-Elites batch is 200).
-        param_range: parameters are drawn from U(-param_range, param_range).
+        env: the training env, a task env (`hexrl.envs.contract`); its controller fixes the
+            policy's input.
         seed: seeds the sampling; `set_seed` (which the trainer calls) reseeds it and the env.
+        **params: the fields of `RandomSearchConfig` (`hidden`, `population_size`,
+            `param_range`).
 
     Examples:
-        >>> from hexrl.envs import HexapodEnv
-        >>> env = HexapodEnv(controller="open_loop", num_envs=4, num_threads=1)
+        >>> from hexrl.envs import LocomotionEnv
+        >>> env = LocomotionEnv(controller="open_loop", num_envs=4, num_threads=1)
         >>> search = RandomSearch(env, hidden=[2, 2], population_size=4, seed=0)
         >>> metrics = search.step()
         >>> search.frames, sorted(metrics)
         (1332, ['train/best_distance', 'train/distance_max', 'train/distance_mean'])
     """
 
-    def __init__(
-        self,
-        env: HexapodEnv,
-        *,
-        hidden: list[int] | None = None,
-        population_size: int = 200,
-        param_range: float = 1.0,
-        seed: int | None = None,
-    ) -> None:
-        check_positive_int("population_size", population_size)
-        check_positive_number("param_range", param_range)
-        self.env = env
-        self.mlp = MLP(observation_dim(env.controller), NUM_JOINTS, hidden or [4, 5])
-        self.population_size = population_size
-        self.param_range = float(param_range)
+    Config = RandomSearchConfig
+
+    def __init__(self, env: TaskEnv, *, seed: int | None = None, **params: Any) -> None:
+        self.config = self.configure(params)
+        self.env = require_task_env(env, "RandomSearch")
+        self.mlp = MLP(observation_dim(env), action_dim(env), self.config.hidden)
+        self.population_size = self.config.population_size
+        self.param_range = float(self.config.param_range)
+        self.fitness_name = env.fitness_key
+        """Metric names use it: `train/best_<fitness_name>`."""
+        self.evaluator = Evaluator(env, self.mlp)
         self.frames = 0
         self.best_params: torch.Tensor | None = None
         """`[n]` parameters of the fittest policy so far."""
         self.best_fitness = float("-inf")
-        """Its distance in metres."""
+        """Its fitness (the robots': distance in metres)."""
         self.best_descriptor: torch.Tensor | None = None
-        """`[6]` its contact fractions."""
+        """`[D]` its descriptor."""
         self._generator = torch.Generator()
         if seed is not None:
             self._generator.manual_seed(seed)
@@ -72,23 +88,28 @@ class RandomSearch(Algorithm):
     def step(self) -> dict[str, float]:
         uniform = torch.rand(self.population_size, self.mlp.num_params, generator=self._generator)
         params = (2 * uniform - 1) * self.param_range  # [P, n]
-        fitness, descriptor, _ = evaluate(self.env, self.mlp, params)  # [P], [P, 6]
-        self.frames += self.population_size * EPISODE_STEPS
+        fitness, descriptor, _ = self.evaluator(params)  # [P], [P, D]
+        self.frames += self.population_size * self.env.frames_per_episode
         best = int(fitness.argmax())  # the first on a tie
         if fitness[best] > self.best_fitness:
             self.best_fitness = float(fitness[best])
             self.best_params = params[best].clone()
             self.best_descriptor = descriptor[best].clone()
+        name = self.fitness_name
         return {
-            "train/best_distance": self.best_fitness,
-            "train/distance_max": float(fitness[best]),
-            "train/distance_mean": float(fitness.mean()),
+            f"train/best_{name}": self.best_fitness,
+            f"train/{name}_max": float(fitness[best]),
+            f"train/{name}_mean": float(fitness.mean()),
         }
 
-    def policy(self) -> nn.Module:
+    def policy(self, cell: int | None = None) -> nn.Module:
+        self._one_policy(cell)
         if self.best_params is None:
             raise RuntimeError("RandomSearch.policy() was called before the first step()")
         return self.mlp.module(self.best_params)
+
+    def close(self) -> None:
+        self.evaluator.close()
 
     def state_dict(self) -> dict[str, Any]:
         return {
@@ -98,6 +119,7 @@ class RandomSearch(Algorithm):
             "best_fitness": self.best_fitness,
             "best_descriptor": self.best_descriptor,
             "env": self.env.get_state(),
+            "evaluator": self.evaluator.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -113,3 +135,4 @@ class RandomSearch(Algorithm):
         self.best_fitness = state["best_fitness"]
         self.best_descriptor = state["best_descriptor"]
         self.env.set_state(state["env"])
+        self.evaluator.load_state_dict(state["evaluator"], state["env"])

@@ -1,4 +1,5 @@
-"""`HexapodGymEnv`: one hexapod as a plain `gymnasium.Env`, registered as "hexrl/Hexapod-v0"."""
+"""`LocomotionGymEnv`: one robot as a plain `gymnasium.Env`, registered as "hexrl/Hexapod-v0"
+and "hexrl/Ant-v0"."""
 
 from __future__ import annotations
 
@@ -8,30 +9,31 @@ import gymnasium
 import numpy as np
 import torch
 
-from hexrl.envs.physics import NUM_JOINTS, make_backend
-from hexrl.envs.task import HexapodTask, observation_dim
+from hexrl.envs.physics import make_backend
+from hexrl.envs.task import LocomotionTask, observation_dim
 
 GYM_ID = "hexrl/Hexapod-v0"
 
 
-class HexapodGymEnv(gymnasium.Env):
-    """The hexapod task for one robot, with Gymnasium's API and numpy arrays.
+class LocomotionGymEnv(gymnasium.Env):
+    """The locomotion task for one robot, with Gymnasium's API and numpy arrays.
 
-    The same task as `HexapodEnv` with N = 1: the same physics, reward, observations and
-    episode end (`truncated` after 333 steps, `terminated` on a physics divergence). `info`
-    carries `contact` `[6]` bool, `descriptor` `[6]` and `distance` (metres since reset),
-    and `diverged`.
+    The same task as `LocomotionEnv` with N = 1: the same physics, reward, observations and
+    episode end (`truncated` after the robot's T steps, `terminated` on a physics divergence).
+    `info` carries `contact` `[L]` bool, `descriptor` `[L]` and `distance` (metres since
+    reset), and `diverged`.
 
     Args:
+        robot: "hexapod" or "ant" (`hexrl.envs.robots`).
         controller: "closed_loop" or "open_loop".
-        reset_noise_scale: as in `HexapodEnv`.
+        reset_noise_scale: as in `LocomotionEnv`.
         backend: a registered physics backend name.
 
     Examples:
-        >>> env = gymnasium.make("hexrl/Hexapod-v0", controller="open_loop")
+        >>> env = gymnasium.make("hexrl/Ant-v0", controller="open_loop")
         >>> obs, info = env.reset(seed=0)
-        >>> obs.shape, env.action_space.shape
-        ((1,), (18,))
+        >>> obs.shape, env.action_space.shape, info["descriptor"].shape
+        ((1,), (8,), (4,))
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -41,16 +43,19 @@ class HexapodGymEnv(gymnasium.Env):
         controller: str = "closed_loop",
         reset_noise_scale: float | None = None,
         backend: str = "mujoco",
+        robot: str = "hexapod",
     ) -> None:
-        obs_dim = observation_dim(controller)
+        obs_dim = observation_dim(controller, robot)
         # One env: one thread where the backend has a pool, and numpy's device.
         threads = {"num_threads": 1} if backend == "mujoco" else {}
-        physics = make_backend(backend, num_envs=1, device="cpu", **threads)
-        self.task = HexapodTask(physics, controller, reset_noise_scale=reset_noise_scale)
-        # Joint angles stay within their soft ±pi/2 limits, well inside ±pi.
+        physics = make_backend(backend, num_envs=1, robot=robot, device="cpu", **threads)
+        self.task = LocomotionTask(physics, controller, reset_noise_scale=reset_noise_scale)
+        self.num_joints = physics.num_joints
+        # Joint angles stay within their limits (the hexapod's soft ±pi/2, the Ant's ±70°),
+        # well inside ±pi.
         low, high = (0.0, 1.0) if controller == "open_loop" else (-np.pi, np.pi)
         self.observation_space = gymnasium.spaces.Box(low, high, (obs_dim,), np.float32)
-        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.num_joints,), np.float32)
 
     def _observation(self) -> np.ndarray:
         return self.task.observation()[0].numpy()
@@ -74,8 +79,10 @@ class HexapodGymEnv(gymnasium.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action)
-        if action.shape != (NUM_JOINTS,):
-            raise ValueError(f"action must have shape [{NUM_JOINTS}], got {list(action.shape)}")
+        if action.shape != (self.num_joints,):
+            raise ValueError(
+                f"action must have shape [{self.num_joints}], got {list(action.shape)}"
+            )
         if not np.issubdtype(action.dtype, np.floating) or not np.isfinite(action).all():
             raise ValueError(f"action must be finite floats, got {action!r}")
         t = self.task.step(torch.from_numpy(action)[None])
@@ -92,7 +99,29 @@ class HexapodGymEnv(gymnasium.Env):
         self.task.backend.close()
 
 
+class HexapodGymEnv(LocomotionGymEnv):
+    """The hexapod as a Gymnasium env ("hexrl/Hexapod-v0").
+
+    Examples:
+        >>> env = gymnasium.make("hexrl/Hexapod-v0", controller="open_loop")
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape, env.action_space.shape
+        ((1,), (18,))
+    """
+
+    def __init__(self, controller: str = "closed_loop", **kwargs: Any) -> None:
+        super().__init__(controller, robot="hexapod", **kwargs)
+
+
+class AntGymEnv(LocomotionGymEnv):
+    """Gymnasium's Ant on hexrl's task ("hexrl/Ant-v0"; see `hexrl.envs.AntEnv`)."""
+
+    def __init__(self, controller: str = "closed_loop", **kwargs: Any) -> None:
+        super().__init__(controller, robot="ant", **kwargs)
+
+
 def register() -> None:
-    """Registers "hexrl/Hexapod-v0" with Gymnasium (done on `import hexrl`)."""
-    if GYM_ID not in gymnasium.registry:
-        gymnasium.register(GYM_ID, entry_point=HexapodGymEnv)
+    """Registers "hexrl/Hexapod-v0" and "hexrl/Ant-v0" with Gymnasium (`import hexrl` does)."""
+    from hexrl._gym import register as register_ids
+
+    register_ids()

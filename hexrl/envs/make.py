@@ -4,18 +4,29 @@ from __future__ import annotations
 
 from torchrl.envs import EnvBase
 
-from hexrl.envs.hexapod import HexapodEnv
+from hexrl.envs.locomotion import AntEnv, HexapodEnv, LocomotionEnv
+from hexrl.envs.robots import available_robots
 
-_GYM_PREFIX = "gym:"
+_CLASSES = {"hexapod": HexapodEnv, "ant": AntEnv}
+"""The env class of the built-in robots; another registered robot gets a `LocomotionEnv`."""
+
+GYM_PREFIX = "gym:"
+
+
+def env_names() -> list[str]:
+    """What `make_env` takes: the registered robots, and "gym:<id>"."""
+    return [*available_robots(), f"{GYM_PREFIX}<gymnasium id>"]
 
 
 def make_env(name: str, **kwargs: object) -> EnvBase:
     """Builds a TorchRL environment by name.
 
     Args:
-        name: "hexapod" for `HexapodEnv`, or "gym:<id>" for any registered Gymnasium env
-            through TorchRL's `GymEnv` (e.g. "gym:HalfCheetah-v5", "gym:hexrl/Hexapod-v0").
-        **kwargs: passed to `HexapodEnv` or to `GymEnv` (and from there to `gymnasium.make`).
+        name: a registered robot for a `LocomotionEnv` of it ("hexapod": `HexapodEnv`,
+            "ant": `AntEnv`), or
+            "gym:<id>" for any registered Gymnasium env through TorchRL's `GymEnv` (e.g.
+            "gym:HalfCheetah-v5", "gym:hexrl/Hexapod-v0").
+        **kwargs: passed to `LocomotionEnv` or to `GymEnv` (and from there to `gymnasium.make`).
 
     Raises:
         ValueError: an unknown name.
@@ -23,13 +34,15 @@ def make_env(name: str, **kwargs: object) -> EnvBase:
     Examples:
         >>> make_env("hexapod", num_envs=3, num_threads=1).batch_size
         torch.Size([3])
+        >>> make_env("ant", num_envs=2, num_threads=1).action_spec.shape
+        torch.Size([2, 8])
     """
-    if name == "hexapod":
-        return HexapodEnv(**kwargs)
-    if isinstance(name, str) and name.startswith(_GYM_PREFIX) and len(name) > len(_GYM_PREFIX):
+    if isinstance(name, str) and name in _CLASSES:
+        return _CLASSES[name](**kwargs)
+    if isinstance(name, str) and name in available_robots():
+        return LocomotionEnv(robot=name, **kwargs)
+    if isinstance(name, str) and name.startswith(GYM_PREFIX) and len(name) > len(GYM_PREFIX):
         from torchrl.envs import GymEnv  # imported here: it pulls in the Gym bindings
 
-        return GymEnv(name[len(_GYM_PREFIX) :], **kwargs)
-    raise ValueError(
-        f"name must be 'hexapod' or 'gym:<gymnasium id>' (e.g. 'gym:HalfCheetah-v5'), got {name!r}"
-    )
+        return GymEnv(name[len(GYM_PREFIX) :], **kwargs)
+    raise ValueError(f"name must be one of {env_names()} (e.g. 'gym:HalfCheetah-v5'), got {name!r}")

@@ -8,43 +8,36 @@ between substeps and the C threads share the batch.
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import mujoco
 import mujoco.rollout
 import numpy as np
 import torch
 
 from hexrl._checks import check_positive_int
+from hexrl.envs.backends import available_cores
 from hexrl.envs.physics import (
     JOINT_QPOS,
     JOINT_QVEL,
-    NUM_LEGS,
     PhysicsBackend,
     Trajectory,
     load_model,
-    register_backend,
+    num_legs,
 )
+from hexrl.envs.robots import Robot, get_robot
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 EPISODES_PER_CALL = 256
 """Whole episodes per `rollout` call in `run_episodes`: keeps its state buffer near 100 MB."""
 
 
-def available_cores() -> int:
-    """The number of cores this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-
-
 class MujocoBackend(PhysicsBackend):
-    """N hexapods on MuJoCo's CPU engine with a persistent thread pool.
+    """N robots on MuJoCo's CPU engine with a persistent thread pool.
 
     Args:
         num_envs: N, the number of envs stepped together.
         num_threads: worker threads of the pool; default: the cores this process may use.
             Results do not depend on it: each env is simulated by one thread at a time.
-        model_path: the MJCF file; default: the package's `hexapod.xml`.
+        robot: the robot's registered name or a `Robot` (`hexrl.envs.robots`).
         contact: what the contact flags count, "any" or "ground" (`physics.CONTACTS`).
         device: must be "cpu".
 
@@ -62,7 +55,7 @@ class MujocoBackend(PhysicsBackend):
         num_envs: int,
         *,
         num_threads: int | None = None,
-        model_path: str | Path | None = None,
+        robot: str | Robot = "hexapod",
         contact: str = "any",
         device: str | torch.device = "cpu",
     ) -> None:
@@ -72,8 +65,10 @@ class MujocoBackend(PhysicsBackend):
         self.device = torch.device(device)
         if self.device.type != "cpu":
             raise ValueError(f"device must be 'cpu' for backend 'mujoco', got {device!r}")
-        self.model, self.num_substeps = load_model(model_path, contact=contact)
+        self.robot = get_robot(robot)
+        self.model, self.num_substeps = load_model(self.robot, contact=contact)
         self.num_envs = num_envs
+        self.num_joints, self.num_legs = self.model.nu, num_legs(self.model)
         self.num_threads = num_threads or available_cores()
         self._datas = [mujoco.MjData(self.model) for _ in range(self.num_threads)]
         # nthread=0 runs on the calling thread, which is what one thread means.
@@ -84,7 +79,7 @@ class MujocoBackend(PhysicsBackend):
         self._qvel_cols = slice(1 + nq, 1 + nq + nv)
         self._models = [self.model] * num_envs
         self._state = np.tile(self._initial, (num_envs, 1))
-        self._contact = np.zeros((num_envs, NUM_LEGS), dtype=bool)
+        self._contact = np.zeros((num_envs, self.num_legs), dtype=bool)
         self._ctrl = np.zeros((num_envs, self.num_substeps, self.model.nu))
         self._out_state = np.zeros((num_envs, self.num_substeps, size))
         self._out_sensor = np.zeros((num_envs, self.num_substeps, self.model.nsensordata))
@@ -144,7 +139,7 @@ class MujocoBackend(PhysicsBackend):
         end = self._out_state[:, -1]
         ok = self._finite_and_on_time(end, self._state[:, 0])
         np.copyto(self._state, end, where=ok[:, None])
-        np.greater(self._out_sensor[:, -1, :NUM_LEGS], 0, out=self._contact)
+        np.greater(self._out_sensor[:, -1, : self.num_legs], 0, out=self._contact)
         self._contact &= ok[:, None]
         return torch.from_numpy(~ok)
 
@@ -168,7 +163,7 @@ class MujocoBackend(PhysicsBackend):
         ctrl = target.numpy()
         qpos = np.empty((batch, steps + 1, self.model.nq))
         qvel = np.empty((batch, self.model.nv))
-        contact = np.empty((batch, steps, NUM_LEGS), dtype=bool)
+        contact = np.empty((batch, steps, self.num_legs), dtype=bool)
         diverged = np.empty((batch, steps), dtype=bool)
         # rollout records every physics step's full state; chunks bound that buffer.
         size = min(batch, EPISODES_PER_CALL)
@@ -197,7 +192,7 @@ class MujocoBackend(PhysicsBackend):
         states = np.concatenate([start[:, None], out[:, sub - 1 :: sub]], axis=1)
         ok = self._finite_and_on_time(states[:, 1:], states[:, :-1, 0])  # [b, T]
         good = np.logical_and.accumulate(ok, axis=1)
-        contact = (sensor[:, sub - 1 :: sub, :NUM_LEGS] > 0) & good[..., None]
+        contact = (sensor[:, sub - 1 :: sub, : self.num_legs] > 0) & good[..., None]
         diverged = ~good & np.concatenate([np.ones((batch, 1), bool), good[:, :-1]], axis=1)
         if not good.all():
             # Freeze each diverged episode at its last good state, as `step` does.
@@ -226,6 +221,3 @@ class MujocoBackend(PhysicsBackend):
     def close(self) -> None:
         if self._pool.rollout_ is not None:
             self._pool.close()
-
-
-register_backend("mujoco", MujocoBackend)

@@ -1,39 +1,32 @@
 """The physics backend interface and its registry.
 
-A backend simulates N hexapods from one model and knows nothing of rewards, observations or
-episodes: `HexapodTask` builds those from what a backend reports. All tensors cross the
-interface as torch tensors on the backend's device, so a GPU backend can hand over its arrays
-without a host round trip.
+A backend simulates N copies of one robot (`hexrl.envs.robots`) and knows nothing of rewards,
+observations or episodes: `LocomotionTask` builds those from what a backend reports. All tensors
+cross the interface as torch tensors on the backend's device, so a GPU backend can hand over its
+arrays without a host round trip.
 
-Layout of a backend's generalized coordinates (fixed by `assets/hexapod.xml`):
-`qpos` is `[x, y, z, qw, qx, qy, qz, 18 joint angles]` (torso position in metres, torso
-orientation, joint angles in radians in leg-major order), `qvel` is `[6 torso velocities,
-18 joint velocities]`.
+Layout of a robot's generalized coordinates (its first joint is the torso's free joint):
+`qpos` is `[x, y, z, qw, qx, qy, qz, J joint angles]` (torso position in metres, torso
+orientation, joint angles in radians), `qvel` is `[6 torso velocities, J joint velocities]`;
+shapes below write them `[N, Q]` and `[N, V]`, the controls `[N, J]` and the legs' contact
+flags `[N, L]`.
 """
 
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import torch
 
 from hexrl._checks import check_choice
+from hexrl.envs.robots import Robot, get_robot
 
-HEXAPOD_XML = Path(__file__).parent / "assets" / "hexapod.xml"
-"""The MJCF model every backend loads by default."""
-
-CONTROL_DT = 0.015
-"""Seconds per control step (one frame)."""
-NUM_JOINTS = 18
-NUM_LEGS = 6
-JOINT_QPOS = slice(7, 7 + NUM_JOINTS)
-"""Where the 18 joint angles sit in `qpos`."""
-JOINT_QVEL = slice(6, 6 + NUM_JOINTS)
-"""Where the 18 joint velocities sit in `qvel`."""
+JOINT_QPOS = slice(7, None)
+"""Where the joint angles sit in `qpos`: after the free joint's position and quaternion."""
+JOINT_QVEL = slice(6, None)
+"""Where the joint velocities sit in `qvel`: after the free joint's 6 velocities."""
 
 
 @dataclass(frozen=True)
@@ -44,9 +37,9 @@ class Trajectory:
     exactly as stepping the same controls one at a time leaves them.
 
     Attributes:
-        qpos: `[B, T + 1, 25]` in the backend's `dtype`, index 0 the initial state.
-        qvel: `[B, 24]` in the backend's `dtype`, at the end (of the last finite state).
-        contact: `[B, T, 6]` bool, per leg, from the last physics substep of each control step.
+        qpos: `[B, T + 1, Q]` in the backend's `dtype`, index 0 the initial state.
+        qvel: `[B, V]` in the backend's `dtype`, at the end (of the last finite state).
+        contact: `[B, T, L]` bool, per leg, from the last physics substep of each control step.
         diverged: `[B, T]` bool, True at the control step where an episode's physics diverged
             (at most once per episode).
     """
@@ -58,14 +51,19 @@ class Trajectory:
 
 
 class PhysicsBackend(abc.ABC):
-    """Steps N independent hexapods, one control period at a time or whole episodes at once.
+    """Steps N copies of a robot, one control period at a time or whole episodes at once.
 
-    Subclasses set `num_envs`, `device`, `dtype` and `num_substeps` and implement the abstract
-    methods. The state they report is in `dtype`; the task sends float64 inputs, which a
-    float32 backend rounds.
+    Subclasses set `robot`, `num_envs`, `num_joints`, `num_legs`, `device`, `dtype` and
+    `num_substeps` and implement the abstract methods. The state they report is in `dtype`; the
+    task sends float64 inputs, which a float32 backend rounds.
     """
 
+    robot: Robot
     num_envs: int
+    num_joints: int
+    """J, the actuated joints (one control each)."""
+    num_legs: int
+    """L, the legs with a contact sensor."""
     device: torch.device
     dtype: torch.dtype = torch.float64
     """The state's floating-point dtype: float64 for "mujoco", float32 for "warp" (MuJoCo
@@ -77,24 +75,25 @@ class PhysicsBackend(abc.ABC):
     def reset(self, mask: torch.Tensor, joint_pos: torch.Tensor, joint_vel: torch.Tensor) -> None:
         """Puts the masked envs in the initial pose, offset by the given joint state.
 
-        The initial pose is the model's: torso at (0, 0, 0.15) m, level and at rest, time 0.
+        The initial pose is the model's (`qpos0`): for the hexapod the torso at (0, 0, 0.15) m,
+        level and at rest, time 0.
 
         Args:
             mask: `[N]` bool, the envs to reset; the others are left alone.
-            joint_pos: `[N, 18]` float64 joint angles added to the zero pose (radians); only
+            joint_pos: `[N, J]` float64 joint angles added to the zero pose (radians); only
                 masked rows are read.
-            joint_vel: `[N, 18]` float64 joint velocities (rad/s); only masked rows are read.
+            joint_vel: `[N, J]` float64 joint velocities (rad/s); only masked rows are read.
         """
 
     @abc.abstractmethod
     def step(self, target: torch.Tensor) -> torch.Tensor:
-        """Advances every env by one control period, holding the joint targets.
+        """Advances every env by one control period, holding the controls.
 
         An env whose physics diverges (a NaN, or the engine's instability warning) keeps its
         state from before the step and reports no contact.
 
         Args:
-            target: `[N, 18]` float64 joint targets in radians.
+            target: `[N, J]` float64 controls (the hexapod's joint targets in radians).
 
         Returns:
             `[N]` bool, True for the envs that diverged during this step.
@@ -103,17 +102,17 @@ class PhysicsBackend(abc.ABC):
     @property
     @abc.abstractmethod
     def qpos(self) -> torch.Tensor:
-        """`[N, 25]` `dtype` generalized positions after the last step or reset."""
+        """`[N, Q]` `dtype` generalized positions after the last step or reset."""
 
     @property
     @abc.abstractmethod
     def qvel(self) -> torch.Tensor:
-        """`[N, 24]` `dtype` generalized velocities after the last step or reset."""
+        """`[N, V]` `dtype` generalized velocities after the last step or reset."""
 
     @property
     @abc.abstractmethod
     def contact(self) -> torch.Tensor:
-        """`[N, 6]` bool, per leg, whether its lower segment touched anything in the last step.
+        """`[N, L]` bool, per leg, whether its lower segment touched anything in the last step.
 
         Read at the last physics substep: MuJoCo detects contacts before it integrates, so
         the flags describe the state at the start of that substep.
@@ -129,9 +128,9 @@ class PhysicsBackend(abc.ABC):
         calling `step` T times.
 
         Args:
-            target: `[B, T, 18]` float64 joint targets, one row per control step.
-            joint_pos: `[B, 18]` float64 initial joint offsets.
-            joint_vel: `[B, 18]` float64 initial joint velocities.
+            target: `[B, T, J]` float64 controls, one row per control step.
+            joint_pos: `[B, J]` float64 initial joint offsets.
+            joint_vel: `[B, J]` float64 initial joint velocities.
         """
 
     @abc.abstractmethod
@@ -151,59 +150,84 @@ class PhysicsBackend(abc.ABC):
 
 
 CONTACTS = ("any", "ground")
-"""What a leg's contact flag counts: "any" contact of its lower leg (tibia or foot) with
-anything, as the lab's descriptor code does (hexapod-facts §6.3, the configs' choice), or
-only its contacts with the "floor" geom, as the paper's text words it."""
+"""What a leg's contact flag counts: "any" contact of its lower leg with anything, as the lab's
+descriptor code does for the hexapod (hexapod-facts §6.3, the configs' choice), or only its
+contacts with the "floor" geom, as the paper's text words it."""
 
 
 def load_model(
-    model_path: str | Path | None = None, *, contact: str = "any"
+    robot: str | Robot = "hexapod", *, contact: str = "any"
 ) -> tuple[mujoco.MjModel, int]:
-    """The MJCF model (default: `HEXAPOD_XML`) and its physics steps per control step.
+    """A robot's compiled model and its physics steps per control step.
 
     Args:
-        model_path: the MJCF file.
+        robot: a registered robot name or a `Robot`.
         contact: "any", or "ground": the model's contact sensors then count only contacts
             with the geom named "floor" (the dynamics are the same).
 
     Raises:
-        ValueError: the model's timestep does not divide the 15 ms control period, or an
-            unknown `contact`.
+        ValueError: an unknown robot or `contact`, a model whose timestep does not divide the
+            control period, or whose first joint is not free or whose first sensors are not
+            its contact sensors.
     """
+    robot = get_robot(robot)
     check_choice("contact", contact, CONTACTS)
-    spec = mujoco.MjSpec.from_file(str(model_path or HEXAPOD_XML))
+    spec = robot.spec()
     if contact == "ground":
         for sensor in spec.sensors:
             if sensor.type == mujoco.mjtSensor.mjSENS_CONTACT:
                 sensor.reftype, sensor.refname = mujoco.mjtObj.mjOBJ_GEOM, "floor"
     model = spec.compile()
-    substeps = CONTROL_DT / model.opt.timestep
+    substeps = robot.control_dt / model.opt.timestep
     if abs(substeps - round(substeps)) > 1e-9:
         raise ValueError(
-            f"the model's timestep {model.opt.timestep} s must divide the {CONTROL_DT} s "
-            "control period"
+            f"robot {robot.name!r}: the model's timestep {model.opt.timestep} s must divide "
+            f"the {robot.control_dt} s control period"
+        )
+    if model.njnt == 0 or model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+        raise ValueError(
+            f"robot {robot.name!r}: the model's first joint must be the torso's free joint"
+        )
+    if model.nu != model.nq - 7 or len(robot.action_sign) != model.nu:
+        raise ValueError(
+            f"robot {robot.name!r}: needs one actuator per hinge joint and one action sign per "
+            f"actuator, got {model.nq - 7} joints, {model.nu} actuators, "
+            f"{len(robot.action_sign)} signs"
+        )
+    legs = num_legs(model)
+    if legs == 0 or any(model.sensor_adr[k] != k for k in range(legs)):
+        raise ValueError(
+            f"robot {robot.name!r}: the model's first sensors must be one contact sensor per leg"
         )
     return model, round(substeps)
 
 
-_BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {}
+def num_legs(model: mujoco.MjModel) -> int:
+    """L, the contact sensors a model's sensors start with (one per leg)."""
+    legs = 0
+    while legs < model.nsensor and model.sensor_type[legs] == mujoco.mjtSensor.mjSENS_CONTACT:
+        legs += 1
+    return legs
 
 
-def register_backend(name: str, factory: Callable[..., PhysicsBackend]) -> None:
-    """Makes `factory(num_envs=..., **kwargs)` available as `make_backend(name, ...)`."""
-    _BACKENDS[name] = factory
+# The registry lives in `hexrl.envs.backends` (no torch there); these names stay importable here.
+from hexrl.envs.backends import (  # noqa: E402
+    available_backends,
+    backend_options,
+    make_backend,
+    register_backend,
+)
 
-
-def available_backends() -> list[str]:
-    """The registered backend names."""
-    return sorted(_BACKENDS)
-
-
-def make_backend(name: str, *, num_envs: int, **kwargs: object) -> PhysicsBackend:
-    """Builds the backend registered under `name`.
-
-    Raises:
-        ValueError: no backend has that name.
-    """
-    check_choice("backend", name, available_backends())
-    return _BACKENDS[name](num_envs=num_envs, **kwargs)
+__all__ = [
+    "CONTACTS",
+    "JOINT_QPOS",
+    "JOINT_QVEL",
+    "PhysicsBackend",
+    "Trajectory",
+    "available_backends",
+    "backend_options",
+    "load_model",
+    "make_backend",
+    "num_legs",
+    "register_backend",
+]

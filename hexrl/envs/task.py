@@ -1,13 +1,14 @@
-"""The locomotion task of Brych & Cully, on top of any physics backend.
+"""The locomotion task of Brych & Cully, for any robot (`hexrl.envs.robots`) on any backend.
 
-An episode is 333 control steps of 15 ms (5 s). The reward of a step is the torso's forward (x)
-displacement, so the return is the distance walked. Open-loop controllers observe the time
-modulo a 1 s period, closed-loop ones the 18 joint angles. Actions are 18 values in radians,
-clipped to [-1, 1] and mapped to joint targets with the paper's sign rule (hexapod-facts §2.1):
+An episode is T control steps (the hexapod: 333 of 15 ms, 5 s). The reward of a step is the
+torso's forward (x) displacement, so the return is the distance walked. Open-loop controllers
+observe the time modulo a 1 s period, closed-loop ones the robot's J joint angles. Actions are J
+values, clipped to [-1, 1] and multiplied by the robot's per-actuator sign to give the controls:
+for the hexapod, joint targets in radians with the paper's sign rule (hexapod-facts §2.1):
 target_i = +a_i for the hip pitch joints (i mod 3 == 1) and -a_i for the others.
 
-`HexapodTask` keeps the per-env episode bookkeeping (steps, start position, contact counts) so
-that the TorchRL env and the Gymnasium env share one definition of the task.
+`LocomotionTask` keeps the per-env episode bookkeeping (steps, start position, contact counts)
+so that the TorchRL env and the Gymnasium env share one definition of the task.
 """
 
 from __future__ import annotations
@@ -20,70 +21,71 @@ import torch
 from tensordict import TensorDict
 
 from hexrl._checks import check_choice
-from hexrl.envs.physics import JOINT_QPOS, NUM_JOINTS, NUM_LEGS, PhysicsBackend
+from hexrl.envs.physics import JOINT_QPOS, PhysicsBackend
+from hexrl.envs.robots import HEXAPOD, Robot, get_robot
 
 CONTROLLERS = ("open_loop", "closed_loop")
-EPISODE_STEPS = 333
-"""Control steps per episode: 5 s at 15 ms, as the paper counts frames."""
-DEFAULT_RESET_NOISE = {"open_loop": 0.0, "closed_loop": 0.1}
-"""The reset noise scale per controller: the paper's PPO code's default (ppo_cpp `--rn`,
-hexapod-facts §3); the paper's text states none, its MAP-Elites code is not public."""
-_CONTROL_MS, _PERIOD_MS = 15, 1000
-_SIGNS = [-1.0, 1.0, -1.0] * NUM_LEGS
+EPISODE_STEPS = HEXAPOD.episode_steps
+"""The hexapod's control steps per episode: 5 s at 15 ms, as the paper counts frames."""
+_PERIOD_MS = 1000
 
 
 @functools.cache
-def _target_sign(device: torch.device) -> torch.Tensor:
+def _sign(robot: Robot, device: torch.device) -> torch.Tensor:
     # One copy per device: copying it to a GPU every step would wait on the host each time.
-    return torch.tensor(_SIGNS, dtype=torch.float64, device=device)
+    return torch.tensor(robot.action_sign, dtype=torch.float64, device=device)
 
 
-def action_to_target(action: torch.Tensor) -> torch.Tensor:
-    """Maps actions to joint targets: clipped to [-1, 1] rad, then the paper's sign rule.
+def action_to_control(action: torch.Tensor, robot: str | Robot = "hexapod") -> torch.Tensor:
+    """Maps actions to controls: clipped to [-1, 1], then the robot's per-actuator sign (the
+    hexapod's: joint targets in radians with the paper's sign rule).
 
     Args:
-        action: `[..., 18]` floating-point actions.
+        action: `[..., J]` floating-point actions.
+        robot: the robot's name or `Robot`.
 
     Returns:
-        `[..., 18]` float64 joint targets in radians.
+        `[..., J]` float64 controls.
     """
-    return action.to(torch.float64).clamp(-1.0, 1.0) * _target_sign(action.device)
+    return action.to(torch.float64).clamp(-1.0, 1.0) * _sign(get_robot(robot), action.device)
 
 
-def clock(steps: torch.Tensor) -> torch.Tensor:
+def clock(steps: torch.Tensor, control_ms: int = HEXAPOD.control_ms) -> torch.Tensor:
     """The open-loop observation: time since reset modulo the 1 s period.
 
     Computed from integer milliseconds, so it is exact and the same on every backend.
 
     Args:
         steps: `[...]` int64 control steps since reset.
+        control_ms: the control period in milliseconds (the hexapod's 15 by default).
 
     Returns:
         `[..., 1]` float32 seconds in [0, 1).
     """
-    return ((steps * _CONTROL_MS) % _PERIOD_MS).to(torch.float32).div(_PERIOD_MS).unsqueeze(-1)
+    return ((steps * control_ms) % _PERIOD_MS).to(torch.float32).div(_PERIOD_MS).unsqueeze(-1)
 
 
-def random_gaits(num: int, seed: int) -> torch.Tensor:
+def random_gaits(num: int, seed: int, robot: str | Robot = "hexapod") -> torch.Tensor:
     """Random periodic open-loop actions: per joint, an offset plus a 1 s sine.
 
     For demos, tests and benchmarks that need varied walking without a trained policy.
 
     Returns:
-        `[num, 333, 18]` float32 actions (the env clips them to [-1, 1]).
+        `[num, T, J]` float32 actions (the env clips them to [-1, 1]).
     """
+    robot = get_robot(robot)
     g = torch.Generator().manual_seed(seed)
-    t = torch.arange(EPISODE_STEPS) * (_CONTROL_MS / _PERIOD_MS)
-    shape = (num, 1, NUM_JOINTS)
+    t = torch.arange(robot.episode_steps) * (robot.control_ms / _PERIOD_MS)
+    shape = (num, 1, len(robot.action_sign))
     amplitude, phase = torch.rand(shape, generator=g), torch.rand(shape, generator=g)
     offset = torch.rand(shape, generator=g) * 0.6 - 0.3
     return offset + amplitude * torch.sin(2 * torch.pi * (t[None, :, None] + phase))
 
 
-def observation_dim(controller: str) -> int:
-    """O, the observation size: 1 for open loop, 18 for closed loop."""
+def observation_dim(controller: str, robot: str | Robot = "hexapod") -> int:
+    """O, the observation size: 1 for open loop, J (the hexapod's 18) for closed loop."""
     check_choice("controller", controller, CONTROLLERS)
-    return 1 if controller == "open_loop" else NUM_JOINTS
+    return 1 if controller == "open_loop" else len(get_robot(robot).action_sign)
 
 
 class Transition(NamedTuple):
@@ -91,9 +93,9 @@ class Transition(NamedTuple):
 
     Attributes:
         reward: `[N]` float32 forward displacement of the torso in metres.
-        contact: `[N, 6]` bool per-leg contact flags.
+        contact: `[N, L]` bool per-leg contact flags.
         diverged: `[N]` bool, the physics diverged (the env's state was kept from before).
-        truncated: `[N]` bool, the episode reached its 333 steps.
+        truncated: `[N]` bool, the episode reached its T steps.
     """
 
     reward: torch.Tensor
@@ -102,14 +104,15 @@ class Transition(NamedTuple):
     truncated: torch.Tensor
 
 
-class HexapodTask:
-    """N episodes of the hexapod task over one backend.
+class LocomotionTask:
+    """N episodes of the locomotion task over one backend, for the backend's robot.
 
     Args:
         backend: the physics of the N envs.
         controller: "open_loop" or "closed_loop".
         reset_noise_scale: the joint angles and velocities at reset get U(-1, 1) times this
-            added; default 0.1 for closed loop and 0 for open loop, as in the paper.
+            added; default the robot's (`Robot.reset_noise`; the hexapod's: 0.1 closed loop
+            and 0 open loop, the paper's PPO code's default).
         seed: seeds the reset noise. Env i draws from its own stream, so its episodes do not
             depend on N or on the other envs.
     """
@@ -123,16 +126,18 @@ class HexapodTask:
         seed: int | None = None,
     ) -> None:
         check_choice("controller", controller, CONTROLLERS)
+        self.robot = backend.robot
         if reset_noise_scale is None:
-            reset_noise_scale = DEFAULT_RESET_NOISE[controller]
+            reset_noise_scale = self.robot.reset_noise[controller]
         if not (isinstance(reset_noise_scale, int | float) and reset_noise_scale >= 0):
             raise ValueError(f"reset_noise_scale must be a number >= 0, got {reset_noise_scale!r}")
         self.backend = backend
         self.controller = controller
         self.reset_noise_scale = float(reset_noise_scale)
         n, device = backend.num_envs, backend.device
+        self.num_joints, self.episode_steps = backend.num_joints, self.robot.episode_steps
         self.steps = torch.zeros(n, dtype=torch.int64, device=device)
-        self.contact_count = torch.zeros(n, NUM_LEGS, dtype=torch.int64, device=device)
+        self.contact_count = torch.zeros(n, backend.num_legs, dtype=torch.int64, device=device)
         self._x_start = torch.zeros(n, dtype=torch.float64, device=device)
         self._x = torch.zeros(n, dtype=torch.float64, device=device)
         self.seed(seed)
@@ -173,12 +178,13 @@ class HexapodTask:
             rng.bit_generator.state = rng_state
 
     def _reset_noise(self, rows: torch.Tensor) -> torch.Tensor:
-        noise = torch.zeros(self.backend.num_envs, 2 * NUM_JOINTS, dtype=torch.float64)
+        j = self.num_joints
+        noise = torch.zeros(self.backend.num_envs, 2 * j, dtype=torch.float64)
         if self.reset_noise_scale > 0:
             # One generator per env keeps env i's noise independent of N, at the price of a
             # Python loop that runs once per episode, not per step.
             for i in rows.nonzero().flatten().tolist():
-                noise[i] = torch.from_numpy(self._rngs[i].uniform(-1.0, 1.0, 2 * NUM_JOINTS))
+                noise[i] = torch.from_numpy(self._rngs[i].uniform(-1.0, 1.0, 2 * j))
             noise *= self.reset_noise_scale
         return noise.to(self.backend.device)
 
@@ -187,7 +193,7 @@ class HexapodTask:
         if mask is None:
             mask = torch.ones(self.backend.num_envs, dtype=torch.bool, device=self.backend.device)
         noise = self._reset_noise(mask.cpu())
-        self.backend.reset(mask, noise[:, :NUM_JOINTS], noise[:, NUM_JOINTS:])
+        self.backend.reset(mask, noise[:, : self.num_joints], noise[:, self.num_joints :])
         self.steps.masked_fill_(mask, 0)
         self.contact_count.masked_fill_(mask[:, None], 0)
         x = self.backend.qpos[:, 0].to(torch.float64)
@@ -195,20 +201,20 @@ class HexapodTask:
         self._x = torch.where(mask, x, self._x)
 
     def step(self, action: torch.Tensor) -> Transition:
-        """Applies `[N, 18]` actions (trusted: the envs check them) for one control step."""
-        diverged = self.backend.step(action_to_target(action))
+        """Applies `[N, J]` actions (trusted: the envs check them) for one control step."""
+        diverged = self.backend.step(action_to_control(action, self.robot))
         x = self.backend.qpos[:, 0].to(torch.float64, copy=True)
         reward = (x - self._x).to(torch.float32)
         self._x = x
         self.steps += 1
         contact = self.backend.contact.clone()
         self.contact_count += contact
-        return Transition(reward, contact, diverged.clone(), self.steps >= EPISODE_STEPS)
+        return Transition(reward, contact, diverged.clone(), self.steps >= self.episode_steps)
 
     def observation(self) -> torch.Tensor:
         """`[N, O]` float32: the clock (open loop) or the joint angles (closed loop)."""
         if self.controller == "open_loop":
-            return clock(self.steps)
+            return clock(self.steps, self.robot.control_ms)
         return self.backend.qpos[:, JOINT_QPOS].to(torch.float32)
 
     def distance(self) -> torch.Tensor:
@@ -216,7 +222,7 @@ class HexapodTask:
         return (self._x - self._x_start).to(torch.float32)
 
     def descriptor(self) -> torch.Tensor:
-        """`[N, 6]` float32 fraction of the episode's steps each leg touched something.
+        """`[N, L]` float32 fraction of the episode's steps each leg touched something.
 
         Exact fractions k / steps, not rounded to 2 decimals as the lab's DutyCycle code does:
         binning them is the archive's job.
@@ -225,13 +231,13 @@ class HexapodTask:
         return self.contact_count.to(torch.float32) / steps[:, None]
 
     def run_open_loop(self, action: torch.Tensor) -> TensorDict:
-        """Runs `[B, T, 18]` actions as B whole episodes from the noise-free initial pose.
+        """Runs `[B, T, J]` actions as B whole episodes from the noise-free initial pose.
 
-        See `HexapodEnv.run_open_loop`, which checks the actions and documents the result.
+        See `LocomotionEnv.run_open_loop`, which checks the actions and documents the result.
         """
         batch, steps, _ = action.shape
-        zeros = torch.zeros(batch, NUM_JOINTS, dtype=torch.float64, device=action.device)
-        traj = self.backend.run_episodes(action_to_target(action), zeros, zeros)
+        zeros = torch.zeros(batch, self.num_joints, dtype=torch.float64, device=action.device)
+        traj = self.backend.run_episodes(action_to_control(action, self.robot), zeros, zeros)
         diverged = traj.diverged.any(1)
         num_steps = torch.where(diverged, traj.diverged.to(torch.int64).argmax(1) + 1, steps)
         descriptor = traj.contact.sum(1).to(torch.float32) / num_steps.to(torch.float32)[:, None]

@@ -1,4 +1,4 @@
-"""The `"warp"` backend: MuJoCo Warp, N hexapods as N worlds of one batched simulation.
+"""The `"warp"` backend: MuJoCo Warp, N robots as N worlds of one batched simulation.
 
 MuJoCo Warp (`mujoco_warp`) runs MuJoCo's pipeline as Warp kernels, one thread per world, on an
 NVIDIA GPU or (slowly, as a correctness check) on the CPU. Its state lives in Warp arrays; the
@@ -16,7 +16,6 @@ chaotic); `tests/envs/test_warp_backend.py` and `benchmarks/warp.py` measure how
 from __future__ import annotations
 
 import contextlib
-from pathlib import Path
 
 import mujoco
 import torch
@@ -25,12 +24,12 @@ from hexrl._checks import check_positive_int
 from hexrl.envs.physics import (
     JOINT_QPOS,
     JOINT_QVEL,
-    NUM_LEGS,
     PhysicsBackend,
     Trajectory,
     load_model,
-    register_backend,
+    num_legs,
 )
+from hexrl.envs.robots import Robot, get_robot
 
 mjw = wp = None
 """`mujoco_warp` and `warp`, imported by the first `WarpBackend`: an optional extra, and
@@ -64,7 +63,7 @@ class _Worlds:
     """One MuJoCo Warp `Data` of W worlds, with torch views of the state the task reads.
 
     Attributes (torch views on the backend's device, float32 unless stated):
-        qpos: `[W, 25]`, qvel: `[W, 24]`, qacc: `[W, 24]`, time: `[W]`, ctrl: `[W, 18]`,
+        qpos: `[W, Q]`, qvel: `[W, V]`, qacc: `[W, V]`, time: `[W]`, ctrl: `[W, J]`,
         sensordata: `[W, nsensordata]`, overflow: `[W]` int32 bitmask of buffer overflows.
     """
 
@@ -130,7 +129,7 @@ class _Worlds:
         parked meanwhile) get their state from before the step back.
 
         Args:
-            target: `[W, 18]` joint targets in radians, any float dtype.
+            target: `[W, J]` controls (joint targets in radians), any float dtype.
             frozen: `[W]` bool, worlds to hold where they are.
 
         Returns:
@@ -171,12 +170,12 @@ class _Worlds:
         self.qvel.masked_fill_(m, 0.0)
 
     def contact(self, hold: torch.Tensor) -> torch.Tensor:
-        """`[W, 6]` bool per-leg contact flags of the last substep, False where `hold`."""
-        return (self.sensordata[:, :NUM_LEGS] > 0) & ~hold[:, None]
+        """`[W, L]` bool per-leg contact flags of the last substep, False where `hold`."""
+        return (self.sensordata[:, : self.backend.num_legs] > 0) & ~hold[:, None]
 
 
 class WarpBackend(PhysicsBackend):
-    """N hexapods as the worlds of one MuJoCo Warp simulation, on a CUDA device or the CPU.
+    """N robots as the worlds of one MuJoCo Warp simulation, on a CUDA device or the CPU.
 
     The state is float32 (MuJoCo Warp's precision): `qpos`, `qvel` and `Trajectory.qpos` are
     float32 tensors on `device`; everything else follows `PhysicsBackend`. On the CPU every
@@ -185,7 +184,7 @@ class WarpBackend(PhysicsBackend):
     Args:
         num_envs: N, the number of worlds stepped together.
         device: "cuda", "cuda:K" or "cpu".
-        model_path: the MJCF file; default: the package's `hexapod.xml`.
+        robot: the robot's registered name or a `Robot` (`hexrl.envs.robots`).
         contact: what the contact flags count, "any" or "ground" (`physics.CONTACTS`).
         num_threads: must be None (Warp schedules its own threads); accepted so that
             `HexapodEnv` builds every backend alike.
@@ -221,7 +220,7 @@ class WarpBackend(PhysicsBackend):
         num_envs: int,
         *,
         device: str | torch.device = "cuda",
-        model_path: str | Path | None = None,
+        robot: str | Robot = "hexapod",
         contact: str = "any",
         num_threads: int | None = None,
         nconmax: int = 64,
@@ -246,8 +245,10 @@ class WarpBackend(PhysicsBackend):
         if self.device.type == "cuda" and self.device.index is None:
             self.device = torch.device("cuda", torch.cuda.current_device())
         self.warp_device = wp.device_from_torch(self.device)
-        self.mj_model, self.num_substeps = load_model(model_path, contact=contact)
+        self.robot = get_robot(robot)
+        self.mj_model, self.num_substeps = load_model(self.robot, contact=contact)
         self.num_envs = num_envs
+        self.num_joints, self.num_legs = self.mj_model.nu, num_legs(self.mj_model)
         self.nconmax, self.njmax, self.use_graph = nconmax, njmax, use_graph
         # MuJoCo's C engine collides boxes with its box-box routine; MuJoCo Warp uses GJK/EPA
         # unless native CCD is off, and then the same routine. Leg-against-leg contacts are
@@ -259,10 +260,10 @@ class WarpBackend(PhysicsBackend):
         self._qpos0 = torch.tensor(self.mj_model.qpos0, **self._f32)
         self._worlds = _Worlds(self, num_envs)
         self._episode_worlds: _Worlds | None = None  # run_episodes' batch, kept for reuse
-        self._contact = torch.zeros(num_envs, NUM_LEGS, dtype=torch.bool, device=self.device)
+        self._contact = torch.zeros(num_envs, self.num_legs, dtype=torch.bool, device=self.device)
 
     def _start(self, joint_pos: torch.Tensor, joint_vel: torch.Tensor):
-        """`[B, 25]`, `[B, 24]` float32 start states: the model's pose plus joint offsets."""
+        """`[B, Q]`, `[B, V]` float32 start states: the model's pose plus joint offsets."""
         qpos = self._qpos0.expand(len(joint_pos), -1).clone()
         qvel = torch.zeros(len(joint_pos), self.mj_model.nv, **self._f32)
         qpos[:, JOINT_QPOS] += joint_pos.to(qpos)
@@ -301,7 +302,7 @@ class WarpBackend(PhysicsBackend):
         everyone = torch.ones(batch, dtype=torch.bool, device=self.device)
         worlds.set(everyone, *self._start(joint_pos, joint_vel))
         qpos = torch.empty(batch, steps + 1, self.mj_model.nq, **self._f32)
-        contact = torch.empty(batch, steps, NUM_LEGS, dtype=torch.bool, device=self.device)
+        contact = torch.empty(batch, steps, self.num_legs, dtype=torch.bool, device=self.device)
         diverged = torch.empty(batch, steps, dtype=torch.bool, device=self.device)
         dead = ~everyone
         qpos[:, 0] = worlds.qpos
@@ -342,6 +343,3 @@ class WarpBackend(PhysicsBackend):
                 )
         for key, x in mine.items():
             x.copy_(state[key].to(x.device, x.dtype))  # in place: the torch views stay valid
-
-
-register_backend("warp", WarpBackend)

@@ -51,8 +51,7 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
     """
     import torch
 
-    from hexrl.builders import build_trainer
-    from hexrl.trainer import Trainer
+    from hexrl.builders import build_trainer, resume
 
     planned = Run(**run)
     run_dir = Path(study_dir) / planned.run_dir
@@ -64,7 +63,7 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
     trainer = None
     if list_checkpoints(run_dir):
         with contextlib.suppress(CheckpointError):
-            trainer = Trainer.resume(run_dir)
+            trainer = resume(run_dir)
     if trainer is None:
         if run_dir.exists():
             shutil.rmtree(run_dir)

@@ -23,7 +23,8 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.config import ALGORITHM_CONFIGS, ConfigError, first_line, read_layers
+from hexrl.algorithms.registry import available_algorithms
+from hexrl.config import ConfigError, first_line, read_layers
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
 CLAIMS = ("greater", "narrower", "first_above", "elites_above")
@@ -246,7 +247,7 @@ def _check(spec: StudySpec) -> None:
     if not spec.algorithms:
         raise ValueError("algorithms must name at least one algorithm")
     for name, entry in spec.algorithms.items():
-        check_choice("algorithms key", name, ALGORITHM_CONFIGS)
+        check_choice("algorithms key", name, available_algorithms())
         if not entry.config:
             raise ValueError(f"algorithms.{name}.config must name a base run config")
         base = spec.base_config(name)

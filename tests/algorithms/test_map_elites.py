@@ -6,7 +6,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
-from torchrl.envs import EnvBase
+from torchrl.envs import EnvBase, GymEnv
 
 import hexrl
 from hexrl.algorithms import GridArchive, MAPElites, evaluate, evaluate_policy
@@ -103,10 +103,29 @@ def test_bad_arguments_are_named(make_me):
 
 
 class Drift(EnvBase):
-    """N points that move by the first two action components for 5 steps: not a hexapod.
+    """N points that move by the first two action components for 5 steps: not a robot, a
+    task env all the same (`hexrl.envs.contract`).
 
     Reports its fitness (x) as "score" and its descriptor (the squashed position) as "where".
     """
+
+    fitness_key, descriptor_key = "score", "where"
+    episode_steps = frames_per_episode = 5
+
+    def fixed_observations(self):
+        return None  # what it observes depends on its actions
+
+    def run_fixed(self, action):
+        raise NotImplementedError("no fast path: fixed_observations() is None")
+
+    def like(self, num_envs, *, seed=None):
+        return Drift(num_envs)
+
+    def get_state(self):
+        return {"position": self.position.clone(), "t": self.t}
+
+    def set_state(self, state):
+        self.position, self.t = state["position"].clone(), state["t"]
 
     def __init__(self, n: int) -> None:
         super().__init__(batch_size=torch.Size([n]))
@@ -149,18 +168,27 @@ class Drift(EnvBase):
         pass
 
 
-def test_evaluate_takes_any_torchrl_env_reporting_fitness_and_descriptor():
+def test_evaluate_takes_any_env_of_the_task_contract_and_refuses_others():
     mlp = MLP(2, 18, [3])
     params = torch.rand(5, mlp.num_params, generator=torch.Generator().manual_seed(0)) - 0.5
-    result = evaluate(
-        Drift(3), mlp, params, max_steps=5, fitness_key="score", descriptor_key="where"
-    )
+    result = evaluate(Drift(3), mlp, params)  # 2 collected batches of 3 slots, the last padded
     position = torch.zeros(5, 2)
     for _ in range(5):  # the same episodes, by hand
         position = position + mlp(params, position[:, None])[:, 0, :2]
     torch.testing.assert_close(result.fitness, position[:, 0])
     torch.testing.assert_close(result.descriptor, torch.sigmoid(position))
     assert not result.diverged.any()
+    with pytest.raises(TypeError, match="Evaluator needs an env that implements hexrl's task"):
+        evaluate(GymEnv("Pendulum-v1"), MLP(3, 1, [2]), torch.zeros(1, 13))
+
+
+def test_map_elites_runs_on_a_task_env_that_is_not_a_robot():
+    me = MAPElites(Drift(4), hidden=[3], bins=3, batch_size=4, initial_batches=1, seed=0)
+    metrics = me.step()
+    metrics = me.step()
+    assert me.frames == 2 * 4 * 5 and me.archive.descriptor_dim == 2
+    assert metrics["train/best_score"] == me.archive.max_fitness > 0
+    assert me.archive.num_cells == 9 and me.headline() == "train/best_score"
 
 
 def test_archive_picture_puts_each_cell_in_its_nested_square(tmp_path):
@@ -174,3 +202,21 @@ def test_archive_picture_puts_each_cell_in_its_nested_square(tmp_path):
     assert set((rows // 4).tolist()) == {4} and set((cols // 4).tolist()) == {1}
     path = save_archive_figure(archive, tmp_path / "archive.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("dims", "descriptor", "shape", "cell"),
+    [
+        (4, [1.0, 0.0, 0.0, 1.0], (9, 9), (6, 2)),  # the Ant: two levels of 3 x 3
+        (3, [0.5, 1.0, 1.0], (9, 3), (5, 2)),  # odd: rows split twice, columns once
+        (1, [1.0], (3, 1), (2, 0)),
+    ],
+)
+def test_the_archive_picture_draws_any_number_of_dimensions(dims, descriptor, shape, cell):
+    archive = GridArchive(num_params=1, bins=3, descriptor_dim=dims)
+    archive.insert(torch.zeros(1, 1), torch.tensor([2.0]), torch.tensor([descriptor]))
+    image = archive_image(archive, cell_pixels=4)
+    assert image.shape == (3, 4 * shape[0], 4 * shape[1])
+    coloured = (image != 0.9).any(0) & (image != 1.0).any(0) & (image != 0.6).any(0)
+    rows, cols = coloured.nonzero().T
+    assert set((rows // 4).tolist()) == {cell[0]} and set((cols // 4).tolist()) == {cell[1]}

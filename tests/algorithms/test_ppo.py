@@ -15,7 +15,7 @@ from hexrl.algorithms import PPO, evaluate_policy
 from hexrl.builders import build_env
 from hexrl.config import EnvConfig
 from hexrl.hooks import Checkpoint, Hook
-from hexrl.policies import MLPPolicy, NormalizedPolicy
+from hexrl.policies import MLP, MLPPolicy, NormalizedPolicy
 
 N = 4  # envs
 BATCH = 64  # frames per iteration: 16 steps of each env
@@ -157,12 +157,13 @@ def test_the_policy_replays_like_an_elite(make_ppo, make_hexapod):
     params = torch.nn.utils.parameters_to_vector(policy.parameters())
     env = make_hexapod(controller="open_loop", num_envs=2)
     fast = evaluate_policy(env, policy).fitness  # the open-loop fast path
+    mlp = MLP(1, 18, ppo.hidden, head="linear")
     stepped = hexrl.algorithms.evaluate(
         make_hexapod(controller="open_loop", num_envs=2, reset_noise_scale=1e-12),
-        ppo.mlp,
+        mlp,
         params[None].repeat(2, 1),
     ).fitness
-    assert torch.equal(ppo.mlp.module(params)(torch.zeros(1, 1)), policy(torch.zeros(1, 1)))
+    assert torch.equal(mlp.module(params)(torch.zeros(1, 1)), policy(torch.zeros(1, 1)))
     torch.testing.assert_close(fast, stepped, atol=1e-4, rtol=0)
 
 
@@ -187,7 +188,7 @@ def test_bad_settings_are_named(make_ppo):
     with pytest.raises(ValueError, match=r"frames_per_batch \(64\) must be divisible by num_mini"):
         make_ppo(num_minibatches=3)
     with pytest.raises(
-        ValueError, match=r"frames_per_batch \(62\) must be a multiple of the env's 4"
+        ValueError, match=r"frames_per_batch \(62\) must be a multiple of the env's N \(4\)"
     ):
         make_ppo(frames_per_batch=62, num_minibatches=2)
     with pytest.raises(ValueError, match="learning_rate must be a number > 0, got 0"):

@@ -66,7 +66,9 @@ def test_make_env_builds_the_hexapod_and_any_gymnasium_env():
 
 @pytest.mark.parametrize("name", ["hexapd", "gym:", "HalfCheetah-v5", 3])
 def test_make_env_refuses_unknown_names(name):
-    with pytest.raises(ValueError, match="name must be 'hexapod' or 'gym:<gymnasium id>'"):
+    with pytest.raises(
+        ValueError, match=r"name must be one of \['ant', 'hexapod', 'gym:<gymnasium id>'\]"
+    ):
         hexrl.make_env(name)
 
 

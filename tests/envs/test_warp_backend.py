@@ -11,9 +11,11 @@ from __future__ import annotations
 import pytest
 import torch
 
+pytest.importorskip("mujoco_warp", reason="the 'warp' extra is not installed")
+
 import hexrl
 from hexrl.cli import main
-from hexrl.envs import MujocoBackend, WarpBackend, action_to_target, random_gaits
+from hexrl.envs import MujocoBackend, WarpBackend, action_to_control, random_gaits
 from tests.conftest import step_through
 
 # Full episodes of random periodic gaits on both backends; the tests below read them.
@@ -23,7 +25,7 @@ STEPS = 333
 
 @pytest.fixture(scope="module")
 def episodes():
-    target = action_to_target(random_gaits(GAITS, seed=1))  # [6, 333, 18] float64
+    target = action_to_control(random_gaits(GAITS, seed=1))  # [6, 333, 18] float64
     zeros = torch.zeros(GAITS, 18, dtype=torch.float64)
     warp = WarpBackend(GAITS, device="cpu").run_episodes(target, zeros, zeros)
     mujoco = MujocoBackend(GAITS, num_threads=1).run_episodes(target, zeros, zeros)
@@ -59,7 +61,7 @@ def test_distance_and_descriptor_agree_with_mujoco_over_a_full_episode(episodes)
 
 
 def test_stepping_is_bitwise_run_episodes_and_independent_of_the_number_of_worlds():
-    target = action_to_target(random_gaits(5, seed=2)[:, :40])  # [5, 40, 18]
+    target = action_to_control(random_gaits(5, seed=2)[:, :40])  # [5, 40, 18]
     three = WarpBackend(3, device="cpu")
     three.reset(torch.ones(3, dtype=torch.bool), zeros(3), zeros(3))
     qpos, contact = [three.qpos.clone()], []
@@ -87,7 +89,7 @@ def test_a_bad_target_diverges_only_its_world_which_keeps_its_state():
 
 
 def test_a_diverged_episode_stays_frozen_and_leaves_the_others_alone():
-    target = action_to_target(random_gaits(2, seed=5)[:, :30])
+    target = action_to_control(random_gaits(2, seed=5)[:, :30])
     target[1, 20:] = float("nan")  # from step 20 on: the physics refuses it
     backend = WarpBackend(1, device="cpu")
     traj = backend.run_episodes(target, zeros(2), zeros(2))
@@ -205,7 +207,7 @@ def test_map_elites_and_ppo_train_on_warp_through_the_config(tmp_path, capsys, t
 @pytest.mark.gpu
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs an NVIDIA GPU")
 def test_on_cuda_the_graph_replays_the_uncaptured_step_and_the_state_stays_on_the_gpu():
-    target = action_to_target(random_gaits(4, seed=4)[:, :30]).cuda()
+    target = action_to_control(random_gaits(4, seed=4)[:, :30]).cuda()
     runs = []
     for use_graph in (True, False):
         backend = WarpBackend(4, device="cuda", use_graph=use_graph)

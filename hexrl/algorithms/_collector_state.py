@@ -1,0 +1,48 @@
+"""The one place that reads and writes TorchRL `Collector` state TorchRL does not expose.
+
+A bitwise resume of PPO needs the collector's carrier (the envs' current step: observations,
+episode returns, done flags), which `Collector.state_dict` leaves out, and its frame and
+iteration counters. They are private attributes (`_carrier`, `_frames`, `_iter`) in TorchRL
+0.14; `check_internals` fails loudly, naming TorchRL's version, if a release renames them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torchrl
+from tensordict import TensorDict, TensorDictBase
+
+_INTERNALS = {"_carrier": TensorDictBase, "_frames": int, "_iter": int}
+
+
+def check_internals(collector: Any) -> None:
+    """Raises RuntimeError unless `collector` has the private state this module reads."""
+    for name, kind in _INTERNALS.items():
+        value = getattr(collector, name, None)
+        if not isinstance(value, kind):
+            got = "missing" if value is None else type(value).__name__
+            raise RuntimeError(
+                f"TorchRL {torchrl.__version__}'s {type(collector).__name__} has changed: "
+                f"hexrl resumes PPO bitwise from its private {name!r} ({kind.__name__}), which "
+                f"is {got}; hexrl/algorithms/_collector_state.py must follow the new release"
+            )
+
+
+def collector_state(collector: Any) -> dict[str, Any]:
+    """The collector's counters and carrier, as plain dicts and tensors."""
+    check_internals(collector)
+    return {
+        "frames": collector._frames,
+        "iter": collector._iter,
+        "carrier": collector._carrier.clone().to_dict(),  # a copy: the carrier is live
+        "carrier_batch": list(collector._carrier.batch_size),
+    }
+
+
+def load_collector_state(collector: Any, state: dict[str, Any], *, carrier: bool = True) -> None:
+    """Restores what `collector_state` returned (the carrier only if `carrier`)."""
+    check_internals(collector)
+    collector._frames, collector._iter = state["frames"], state["iter"]
+    if carrier:
+        collector._carrier = TensorDict(state["carrier"], batch_size=state["carrier_batch"])

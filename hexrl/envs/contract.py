@@ -1,0 +1,147 @@
+"""The task contract: what an env offers hexrl's algorithms, hooks and command line.
+
+Everything above `hexrl/envs` (MAP-Elites, random search, PPO, the evaluation, the hooks, the
+CLI) reads an env through this contract and its TorchRL specs only, so a new robot is a new env
+that implements it, and no algorithm knows which robot it runs. `LocomotionEnv` (the hexapod and
+the Ant) implements it; a plain TorchRL env (e.g. a Gymnasium one) that does not still trains
+with PPO, which needs the specs alone.
+
+A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
+
+- reads `"action"` `[N, A]` floats (its `action_spec`) and clips them to its range itself;
+- writes `"observation"` `[N, O]` floats (its `observation_spec["observation"]`);
+- reports each episode's fitness `[N, 1]` under `fitness_key` and its descriptor `[N, D]`
+  under `descriptor_key`, valid where `"done"` is set; the descriptor's spec is `Bounded`, and
+  its bounds are the descriptor space's (`descriptor_bounds`);
+- ends every episode by `episode_steps` control steps; an algorithm charges
+  `frames_per_episode` frames per episode, whether it ended early or not (the paper's count);
+- returns to exactly where it was with `set_state(get_state())`;
+- builds a copy of itself with another N and seed (`like`), for evaluations;
+- optionally offers a fast path: where every episode sees the same observations whatever its
+  actions (an open-loop controller without reset noise), `fixed_observations()` returns them
+  `[T, O]` and `run_fixed(action [B, T, A])` runs B whole episodes at once, bitwise equal to
+  stepping them; elsewhere `fixed_observations()` returns None.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Protocol, runtime_checkable
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded
+from torchrl.envs import EnvBase
+
+
+@runtime_checkable
+class TaskEnv(Protocol):
+    """The contract above, as a protocol for type checkers; `is_task_env` checks it at run
+    time."""
+
+    fitness_key: str
+    """Where an episode's fitness is reported, e.g. "distance" (metres); metric names use it
+    (`train/best_distance`, `eval/distance`)."""
+    descriptor_key: str
+    """Where an episode's descriptor is reported, e.g. "descriptor"."""
+    episode_steps: int
+    """T, the most control steps of an episode."""
+    frames_per_episode: int
+    """The frames an algorithm is charged per episode."""
+
+    def fixed_observations(self) -> torch.Tensor | None:
+        """`[T, O]` the observations every episode sees, or None where they depend on the
+        actions or the reset noise."""
+
+    def run_fixed(self, action: torch.Tensor) -> TensorDictBase:
+        """B whole episodes of `[B, T, A]` actions; returns a TensorDict `[B]` with the
+        fitness `[B]` under `fitness_key`, the descriptor `[B, D]` under `descriptor_key`
+        and `"diverged"` `[B]` bool."""
+
+    def like(self, num_envs: int, *, seed: int | None = None) -> TaskEnv:
+        """A new env of the same task and settings with `num_envs` envs."""
+
+    def get_state(self) -> dict:
+        """Everything needed to continue bitwise (weights-only loadable)."""
+
+    def set_state(self, state: dict) -> None:
+        """Restores what `get_state` returned."""
+
+
+_NAMES = (
+    "fitness_key",
+    "descriptor_key",
+    "episode_steps",
+    "frames_per_episode",
+    "fixed_observations",
+    "run_fixed",
+    "like",
+    "get_state",
+    "set_state",
+)
+
+
+def is_task_env(env: object) -> bool:
+    """Whether `env` is a TorchRL env that implements the task contract (its class or the
+    instance defines every name of `TaskEnv`; a wrapper that forwards attributes, such as a
+    `TransformedEnv`, does not count)."""
+    return isinstance(env, EnvBase) and not _missing(env)
+
+
+def _missing(env: object) -> list[str]:
+    missing = []
+    for name in _NAMES:
+        try:
+            inspect.getattr_static(env, name)
+        except AttributeError:
+            missing.append(name)
+    return missing
+
+
+def require_task_env(env: object, who: str) -> TaskEnv:
+    """`env` itself, if it implements the contract.
+
+    Raises:
+        TypeError: it does not; the message says what is missing.
+    """
+    if is_task_env(env):
+        return env
+    missing = _missing(env) if isinstance(env, EnvBase) else ["EnvBase"]
+    raise TypeError(
+        f"{who} needs an env that implements hexrl's task contract (hexrl.envs.contract: a "
+        f"fitness and a descriptor per episode), got {type(env).__name__}, which lacks "
+        f"{missing}"
+    )
+
+
+def observation_dim(env: EnvBase) -> int:
+    """O, from the env's `observation_spec["observation"]`."""
+    return env.observation_spec["observation"].shape[-1]
+
+
+def action_dim(env: EnvBase) -> int:
+    """A, from the env's `action_spec`."""
+    return env.action_spec.shape[-1]
+
+
+def descriptor_dim(env: TaskEnv) -> int:
+    """D, from the spec of the env's descriptor."""
+    return env.observation_spec[env.descriptor_key].shape[-1]
+
+
+def descriptor_bounds(env: TaskEnv) -> tuple[torch.Tensor, torch.Tensor]:
+    """`[D]` float32 lower and upper bounds of the descriptor space, from its `Bounded` spec.
+
+    Raises:
+        TypeError: the descriptor's spec is not `Bounded`.
+    """
+    spec = env.observation_spec[env.descriptor_key]
+    if not isinstance(spec, Bounded):
+        raise TypeError(
+            f"the descriptor {env.descriptor_key!r} must have a Bounded spec (its bounds are "
+            f"the archive's), got {type(spec).__name__}"
+        )
+    low, high = spec.space.low, spec.space.high
+    return low.reshape(-1, low.shape[-1])[0].float().cpu(), high.reshape(-1, high.shape[-1])[
+        0
+    ].float().cpu()

@@ -1,0 +1,139 @@
+"""`Evaluator`: populations through the env's fast path or a TorchRL collector, one whole
+episode per slot and batch, and an exact resume."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from hexrl.algorithms import Evaluator
+from hexrl.envs import HexapodEnv
+from hexrl.policies import MLP
+
+
+def _params(mlp: MLP, p: int, seed: int = 0) -> torch.Tensor:
+    return torch.rand(p, mlp.num_params, generator=torch.Generator().manual_seed(seed)) * 2 - 1
+
+
+class NoFastPath(HexapodEnv):
+    """The open-loop hexapod with its fast path switched off: the collector steps it."""
+
+    def fixed_observations(self):
+        return None
+
+
+def test_the_collector_steps_the_episodes_the_fast_path_runs_whole():
+    mlp = MLP(1, 18, [3])
+    params = _params(mlp, 5)
+    fast = Evaluator(HexapodEnv(controller="open_loop", num_envs=3, num_threads=1), mlp)(params)
+    stepped = Evaluator(NoFastPath(controller="open_loop", num_envs=3, num_threads=1), mlp)(params)
+    for a, b in zip(fast, stepped, strict=True):
+        assert torch.equal(a, b)
+
+
+def test_a_population_is_what_each_policy_does_alone_and_the_collector_resumes_exactly():
+    mlp = MLP(18, 18, [4])
+    first, second = _params(mlp, 4, seed=1), _params(mlp, 4, seed=2)
+    env = HexapodEnv(controller="closed_loop", num_envs=4, num_threads=1, seed=3)
+    evaluator = Evaluator(env, mlp)
+    evaluator(first)
+    env_state, state = env.get_state(), evaluator.state_dict()
+    straight = evaluator(second)
+
+    other = HexapodEnv(controller="closed_loop", num_envs=4, num_threads=1, seed=99)
+    resumed = Evaluator(other, mlp)
+    other.set_state(env_state)
+    resumed.load_state_dict(state, env_state)
+    for a, b in zip(straight, resumed(second), strict=True):
+        assert torch.equal(a, b)
+
+    # Policy 2 of `second`, alone in env slot 2 from the same reset noise, walks as far.
+    # (The state is the one the collector's reset left: episodes at their first step.)
+    alone = HexapodEnv(controller="closed_loop", num_envs=4, num_threads=1)
+    alone.set_state(env_state)
+    observation = alone.task.observation()
+    for _ in range(333):
+        action = mlp(second[2:3], observation[2:3, None])[0].expand(4, -1).clone()
+        td = alone.step(TensorDict(action=action, batch_size=[4]))["next"]
+        observation = td["observation"]
+    assert td["distance"][2, 0] == straight.fitness[2]
+
+
+class Uneven(EnvBase):
+    """Slot i's episode ends after 5 steps, slot 0's after 3 (as a divergence would): each
+    slot counts its episode's steps, fitness is the sum of its first action component."""
+
+    fitness_key, descriptor_key = "score", "where"
+    episode_steps = frames_per_episode = 5
+
+    def __init__(self, n: int) -> None:
+        super().__init__(batch_size=torch.Size([n]))
+        flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
+        self.observation_spec = Composite(
+            observation=Unbounded((n, 1)),
+            score=Unbounded((n, 1)),
+            where=Bounded(0, 1, (n, 1)),
+            shape=(n,),
+        )
+        self.action_spec = Bounded(-1.0, 1.0, (n, 1))
+        self.reward_spec = Unbounded((n, 1))
+        self.done_spec = Composite(done=flag, terminated=flag.clone(), shape=(n,))
+        self.steps, self.score = torch.zeros(n, dtype=torch.int64), torch.zeros(n)
+        self.length = torch.full((n,), 5)
+        self.length[0] = 3
+
+    def _out(self) -> TensorDict:
+        done = (self.steps >= self.length)[:, None]
+        return TensorDict(
+            observation=self.steps[:, None].float(),
+            score=self.score[:, None].clone(),
+            where=torch.zeros(self.batch_size[0], 1),
+            done=done,
+            terminated=done.clone(),
+            batch_size=self.batch_size,
+        )
+
+    def _reset(self, tensordict, **kwargs):
+        mask = torch.ones(self.batch_size[0], dtype=torch.bool)
+        if tensordict is not None and tensordict.get("_reset", None) is not None:
+            mask = tensordict["_reset"].reshape(-1)
+        self.steps[mask], self.score[mask] = 0, 0.0
+        return self._out()
+
+    def _step(self, tensordict):
+        self.steps += 1
+        self.score += tensordict["action"][:, 0]
+        return self._out().set("reward", torch.zeros(self.batch_size[0], 1))
+
+    def _set_seed(self, seed):
+        pass
+
+    def fixed_observations(self):
+        return None
+
+    def run_fixed(self, action):
+        raise NotImplementedError
+
+    def like(self, num_envs, *, seed=None):
+        return Uneven(num_envs)
+
+    def get_state(self):
+        return {"steps": self.steps.clone(), "score": self.score.clone()}
+
+    def set_state(self, state):
+        self.steps, self.score = state["steps"].clone(), state["score"].clone()
+
+
+def test_a_slot_whose_episode_ended_early_starts_the_next_batch_afresh():
+    mlp = MLP(1, 1, [1])
+    env = Uneven(3)
+    evaluator = Evaluator(env, mlp)
+    params = torch.zeros(3, mlp.num_params)
+    params[:, -1] = 0.5  # the output bias: every action is tanh(0.5)
+    for _ in range(3):
+        result = evaluator(params)
+        assert env.steps.tolist() == [0, 0, 0]  # every slot starts the next batch at step 0
+        expected = torch.tanh(torch.tensor(0.5)) * torch.tensor([3.0, 5.0, 5.0])
+        torch.testing.assert_close(result.fitness, expected)
