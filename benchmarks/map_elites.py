@@ -1,10 +1,13 @@
 """MAP-Elites speed: evaluations/s against the raw physics, and archive insertion against pyribs.
 
-(1) Per controller, after a warm-up, each round times one generation of B = 200 offspring
-    twice: (a) the raw physics, `backend.run_episodes` on the joint targets those exact
-    offspring produce (computed beforehand from the same archive and generator state), and
-    (m) `MAPElites.step()`: select, mutate, evaluate, insert. Targets: m/a >= 0.9 open loop,
-    >= 0.8 closed loop. Closed loop (a) replays the recorded targets from the noise-free pose.
+(1) Per controller, after a warm-up, each round times one generation of B = 200 offspring:
+    (a) the raw physics, `backend.run_episodes` on the joint targets those exact offspring
+    produce (computed beforehand from the same archive and generator state), and (m)
+    `MAPElites.step()` with the default collector: select, mutate, evaluate, insert. Targets:
+    m/a >= 0.9 open loop, >= 0.8 closed loop. Closed loop (a) replays the recorded targets from
+    the noise-free pose, and the same offspring are also evaluated alone by each way of
+    collecting them (`Evaluator` with "Collector", "rollout" and "MultiSyncCollector" over 2
+    worker processes, which start before the first round), each on its own env.
 (2) The median time to insert a batch of 200 into a 15,625-cell (5 bins, 6-D) archive, hexrl's
     `GridArchive.insert` next to pyribs' `GridArchive.add` on the same batches
     (`pip install ribs`, a benchmark-only extra: `pip install -e ".[bench]"`).
@@ -22,6 +25,7 @@ import torch
 from trainer_overhead import recorded_targets  # a sibling script: benchmarks/ is on sys.path
 
 from hexrl.algorithms import GridArchive, MAPElites
+from hexrl.algorithms.evaluation import COLLECTORS, Evaluator
 from hexrl.envs import HexapodEnv
 
 
@@ -34,6 +38,13 @@ def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
     me.step(), me.step()  # the random start and a first generation, untimed
     zeros = torch.zeros(200, 18, dtype=torch.float64)
     rates = {"a": [], "m": []}
+    evaluators = {}
+    if controller == "closed_loop":
+        for name in COLLECTORS:
+            other = HexapodEnv(controller=controller, num_envs=200, seed=0)
+            evaluators[name] = Evaluator(other, me.mlp, collector=name, workers=2)
+            evaluators[name](me._to_params(torch.rand(200, me.mlp.num_params)))  # warm-up
+            rates[name] = []
     for _ in range(rounds):
         state = me.state_dict()
         params = me._to_params(me._offspring())  # what the next step() will evaluate
@@ -45,6 +56,13 @@ def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
         start = time.perf_counter()
         me.step()
         rates["m"].append(200 / (time.perf_counter() - start))
+        for name, evaluator in evaluators.items():
+            start = time.perf_counter()
+            evaluator(params)
+            rates[name].append(200 / (time.perf_counter() - start))
+    for evaluator in evaluators.values():
+        evaluator.close()
+        evaluator.env.close()
     env.close(), replay.close()
     return rates
 
@@ -94,6 +112,14 @@ def main() -> None:
             f"{controller:<12}{statistics.median(r['a']):>9,.0f}{statistics.median(r['m']):>9,.0f}"
             f"{statistics.median(ratio):>7.3f}   " + ", ".join(f"{x:.3f}" for x in ratio)
         )
+        for name in COLLECTORS:
+            if name in r:
+                alone = [c / a for c, a in zip(r[name], r["a"], strict=True)]
+                print(
+                    f"  evaluation alone, {name:<19} {statistics.median(r[name]):>6,.0f} "
+                    f"evaluations/s, /a {statistics.median(alone):.3f}   "
+                    + ", ".join(f"{x:.3f}" for x in alone)
+                )
     mine, theirs = insertion()
     print("(2) median ms to insert 200 into 15,625 cells (300 batches, n = 209)")
     print(f"hexrl GridArchive.insert {mine:.3f} ms; ", end="")

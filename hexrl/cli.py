@@ -73,7 +73,10 @@ def train(args: argparse.Namespace) -> int:
     else:
         trainer = build_trainer(load_config(args.config, args.overrides))
     iterations = trainer.iteration
-    metrics = trainer.train()
+    try:
+        metrics = trainer.train()
+    finally:
+        trainer.algorithm.close()  # collectors and their worker processes
     if trainer.iteration == iterations:
         print(f"{trainer.run_dir} has already spent its {trainer.total_frames:,} frames")
         return 0
@@ -88,7 +91,6 @@ def train(args: argparse.Namespace) -> int:
         f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s)"
         f"{scores}; run in {trainer.run_dir}"
     )
-    trainer.algorithm.close()
     if trainer.stop_reason:
         print(f"stopped early: {trainer.stop_reason}")
     return 0
@@ -322,7 +324,8 @@ def _parser() -> argparse.ArgumentParser:
     p = commands.add_parser(
         "compare",
         help="statistics between groups of runs",
-        epilog="example: hexrl compare runs/map_elites/open_loop/* runs/ppo/open_loop/* --at 2e6",
+        epilog="example: hexrl compare runs/map_elites/hexapod/open_loop/* "
+        "runs/ppo/hexapod/open_loop/* --at 2e6",
     )
     p.add_argument("run_dirs", nargs="+", help="run directories")
     p.add_argument("--at", type=_frames, help="the frame to compare at (default: the last "

@@ -179,7 +179,8 @@ class MLP:
 
 class PopulationPolicy(nn.Module):
     """P policies of one `MLP` family as one module over N env slots: env slot i acts with
-    row i of a `[N, n]` parameter buffer, so a TorchRL collector steps a whole population.
+    row i of a `[N, n]` parameter buffer, so a TorchRL collector steps a whole population
+    (and worker processes, each with some of the slots, pass theirs as `slot`).
 
     Observations `[N, O]` to actions `[N, A]`, bitwise equal to each row's `MLP.module`.
 
@@ -222,8 +223,11 @@ class PopulationPolicy(nn.Module):
             self.params[:p].copy_(params)
             self.params[p:].copy_(params[-1:].expand(n - p, -1))
 
-    def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        return self.mlp(self.params, observation[:, None, :])[:, 0]
+    def forward(self, observation: torch.Tensor, slot: torch.Tensor | None = None) -> torch.Tensor:
+        """`[N, O]` observations to `[N, A]` actions; with `slot` (`[n]` int64 rows, a worker's
+        envs), row `slot[i]` acts for observation i."""
+        params = self.params if slot is None else self.params[slot]
+        return self.mlp(params, observation[:, None, :])[:, 0]
 
 
 class NormalizedPolicy(nn.Module):

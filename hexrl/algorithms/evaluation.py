@@ -8,24 +8,56 @@ fastest path the env offers:
   episodes run in one physics call (`run_fixed`);
 - otherwise a TorchRL `Collector` over the env's N slots with a `PopulationPolicy` (slot i acts
   with row i), N policies per collected batch of N x T frames; a last, partial batch is padded
-  with copies of its final policy, whose results are dropped.
+  with copies of its final policy, whose results are dropped. `MultiSyncCollector` splits the
+  slots over worker processes instead, and `rollout` steps them with `env.rollout`.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import warnings
 from collections.abc import Callable
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
-from torchrl.envs import EnvBase
+from torchrl.data import Unbounded
+from torchrl.envs import EnvBase, Transform
 
+from hexrl._checks import check_choice
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
+from hexrl.algorithms._params import at_least
+from hexrl.envs.backends import available_cores
 from hexrl.envs.contract import is_task_env, require_task_env
 from hexrl.policies import MLP, PopulationPolicy
+
+
+class SlotIndex(Transform):
+    """Writes `"slot"` `[n]` int64, `offset + arange(n)`, at every reset and step: which rows of
+    a population a worker process's envs act with (a `PopulationPolicy` reads it).
+
+    Written by hand: TorchRL has no transform for a constant per-env entry (its
+    `TensorDictPrimer` fills one value for every env).
+    """
+
+    def __init__(self, offset: int, num_envs: int) -> None:
+        super().__init__(in_keys=[], out_keys=["slot"])
+        self.register_buffer("slot", torch.arange(offset, offset + num_envs))
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        return tensordict_reset.set("slot", self.slot.clone())
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase):
+        return next_tensordict.set("slot", self.slot.clone())
+
+    def transform_observation_spec(self, observation_spec):
+        observation_spec["slot"] = Unbounded(
+            shape=self.slot.shape, dtype=torch.int64, device=observation_spec.device
+        )
+        return observation_spec
 
 
 class Evaluation(NamedTuple):
@@ -43,6 +75,32 @@ class Evaluation(NamedTuple):
     diverged: torch.Tensor
 
 
+COLLECTORS = ("Collector", "MultiSyncCollector", "rollout")
+"""How `Evaluator` steps populations the fast path cannot run: TorchRL's `Collector` in this
+process, TorchRL's `MultiSyncCollector` over worker processes, or the env's `rollout`."""
+
+
+@dataclass
+class CollectorOptions:
+    """How an evolutionary algorithm's populations are collected (the fields of its config
+    that `Evaluator` takes)."""
+
+    collector: str = "Collector"
+    """"Collector" (TorchRL's, in this process; the default), "MultiSyncCollector" (TorchRL's,
+    the env's N slots split over `collector_workers` processes) or "rollout" (`env.rollout`,
+    the path before collectors). Where the env has a fast path (the open loop without reset
+    noise) it is used instead."""
+    collector_workers: int = 2
+    """Worker processes of "MultiSyncCollector"; they divide the env's N."""
+
+    def __post_init__(self) -> None:
+        check_choice("collector", self.collector, COLLECTORS)
+        at_least("collector_workers", self.collector_workers, 1, integer=True)
+
+    def evaluator_options(self) -> dict[str, Any]:
+        return {"collector": self.collector, "workers": self.collector_workers}
+
+
 class Evaluator:
     """Evaluates populations of one `MLP` family on a task env, one episode per policy.
 
@@ -50,9 +108,21 @@ class Evaluator:
     `env.frames_per_episode` frames per episode, as the paper counts, whether it ended early
     or not.
 
+    With "Collector" and "rollout" the env's own N slots step the episodes, and each slot draws
+    its reset noise once per batch: the two give bitwise the same results. With
+    "MultiSyncCollector" each of W worker processes builds the env's twin with N / W envs
+    (`type(env)(**env.settings)`, one physics thread per core and worker); the workers are
+    reseeded before each batch from `seed` and the batch's number, so their results are
+    reproducible and resume exactly, but their reset noise is not the N slots' own (the same
+    without reset noise).
+
     Args:
         env: a task env of batch `[N]`; its controller, seed and reset noise decide the episodes.
         mlp: the policies' architecture.
+        collector: one of `COLLECTORS`.
+        workers: W, "MultiSyncCollector"'s worker processes (`collector_workers` in configs);
+            W divides N.
+        seed: "MultiSyncCollector"'s base seed (`set_seed` changes it).
 
     Examples:
         >>> from hexrl.envs import LocomotionEnv
@@ -63,12 +133,39 @@ class Evaluator:
         (torch.Size([6]), torch.Size([6, 6]))
     """
 
-    def __init__(self, env: EnvBase, mlp: MLP) -> None:
+    def __init__(
+        self,
+        env: EnvBase,
+        mlp: MLP,
+        *,
+        collector: str = "Collector",
+        workers: int = 2,
+        seed: int = 0,
+    ) -> None:
         self.env = require_task_env(env, "Evaluator")
+        CollectorOptions(collector, workers)  # checks them
+        n = env.batch_size[0]
+        if collector == "MultiSyncCollector":
+            if n % workers:
+                raise ValueError(
+                    f"collector_workers ({workers}) must divide the env's {n} envs for "
+                    "MultiSyncCollector"
+                )
+            if not hasattr(env, "settings"):
+                raise ValueError(
+                    f"MultiSyncCollector builds the env in worker processes from its `settings` "
+                    f"(a LocomotionEnv's constructor arguments); {type(env).__name__} has none"
+                )
         self.mlp = mlp
-        self.population = PopulationPolicy(mlp, env.batch_size[0]).to(env.device)
+        self.collector_name, self.workers = collector, workers
+        self.population = PopulationPolicy(mlp, n).to(env.device)
+        self._seed, self._batch = seed, 0
         self._collector = None
         self._batches = None
+
+    def set_seed(self, seed: int) -> None:
+        """The base seed of "MultiSyncCollector"'s workers; counts batches from 0 again."""
+        self._seed, self._batch = seed, 0
 
     def __call__(self, params: torch.Tensor) -> Evaluation:
         """One episode of each of `[P, n]` float32 policies; results on the CPU."""
@@ -83,9 +180,19 @@ class Evaluator:
 
     def _collect(self, params: torch.Tensor) -> Evaluation:
         self.population.set_population(params)
-        if self._collector is None:
-            self._make_collector()
         with torch.no_grad():
+            if self.collector_name == "rollout":
+                module = TensorDictModule(self.population, ["observation"], ["action"])
+                data = self.env.rollout(self.env.episode_steps, module, break_when_any_done=False)
+                return _episode_results(self.env, data["next"], len(params))
+            if self._collector is None:
+                self._make_collector()
+            if self.collector_name == "MultiSyncCollector":
+                self._collector.update_policy_weights_()
+                self._collector.set_seed(self._seed + self._batch * self.workers)
+                self._batch += 1
+                data = next(self._batches)["next"]  # [N, T]: the workers' slots in order
+                return _episode_results(self.env, data, len(params))
             data = next(self._batches)["next"]
             # A batch is one episode per slot: the collector resets the slots whose episode
             # ended at its last step, and those that ended earlier (a divergence) restarted
@@ -97,31 +204,52 @@ class Evaluator:
         return _episode_results(self.env, data, len(params))
 
     def _make_collector(self) -> None:
-        from torchrl.collectors import Collector  # imported on use: it costs a second
+        from torchrl.collectors import Collector, MultiSyncCollector  # on use: a second
 
-        env = self.env
+        env, n = self.env, self.env.batch_size[0]
+        kwargs = {
+            "frames_per_batch": n * env.episode_steps,
+            "total_frames": -1,
+            "auto_register_policy_transforms": False,
+            "trust_policy": True,
+        }
         with warnings.catch_warnings():
             # "The env may hold policy transforms": it holds none.
             warnings.simplefilter("ignore", FutureWarning)
-            self._collector = Collector(
-                env,
-                TensorDictModule(self.population, in_keys=["observation"], out_keys=["action"]),
-                frames_per_batch=env.batch_size[0] * env.episode_steps,
-                total_frames=-1,
-                auto_register_policy_transforms=False,
-                trust_policy=True,
-            )
+            if self.collector_name == "Collector":
+                policy = TensorDictModule(self.population, ["observation"], ["action"])
+                self._collector = Collector(env, policy, **kwargs)
+            else:
+                per_worker = n // self.workers
+                threads = max(1, available_cores() // self.workers)
+                settings = {**env.settings, "num_envs": per_worker, "seed": None}
+                if "num_threads" in settings and env.backend_name == "mujoco":
+                    settings["num_threads"] = threads
+                makers = [
+                    functools.partial(_worker_env, type(env), settings, w * per_worker)
+                    for w in range(self.workers)
+                ]
+                policy = TensorDictModule(self.population, ["observation", "slot"], ["action"])
+                self._collector = MultiSyncCollector(
+                    makers, policy, reset_at_each_iter=True, cat_results=0, **kwargs
+                )
         self._batches = iter(self._collector)
 
     def state_dict(self) -> dict | None:
-        """The collector's carrier and counters (None before it is built): with the env's
-        state, what the next batch continues from."""
+        """What the next batch continues from: the collector's carrier and counters
+        ("Collector"; None before it is built or with "rollout"), or the workers' base seed and
+        batch count ("MultiSyncCollector")."""
+        if self.collector_name == "MultiSyncCollector":
+            return {"seed": self._seed, "batch": self._batch}
         return None if self._collector is None else collector_state(self._collector)
 
     def load_state_dict(self, state: dict | None, env_state: dict) -> None:
         """Restores `state_dict()`'s result, and then the env's state (building the collector
         resets the env; `env_state` puts it back where the checkpoint left it)."""
         self.close()
+        if self.collector_name == "MultiSyncCollector":
+            self._seed, self._batch = state["seed"], state["batch"]
+            return
         if state is None:
             return
         self._make_collector()
@@ -129,10 +257,21 @@ class Evaluator:
         load_collector_state(self._collector, state)
 
     def close(self) -> None:
-        """Shuts the collector down (the env stays open)."""
+        """Shuts the collector (and its worker processes) down; the env stays open."""
         if self._collector is not None:
-            self._collector.shutdown(close_env=False)
+            if self.collector_name == "MultiSyncCollector":
+                self._collector.shutdown()
+            else:
+                self._collector.shutdown(close_env=False)
             self._collector = self._batches = None
+
+
+def _worker_env(cls: type, settings: dict[str, Any], offset: int) -> EnvBase:
+    """A worker process's env: `cls(**settings)` writing its population rows as `"slot"`."""
+    from torchrl.envs import TransformedEnv
+
+    env = cls(**settings)
+    return TransformedEnv(env, SlotIndex(offset, env.batch_size[0]))
 
 
 def evaluate(env: EnvBase, mlp: MLP, params: torch.Tensor) -> Evaluation:

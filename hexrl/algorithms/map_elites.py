@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import nn
 
+import hexrl.algorithms.operators as operators
 from hexrl._checks import check_choice
-from hexrl.algorithms import operators
 from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import Algorithm
-from hexrl.algorithms.evaluation import Evaluator
+from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
 from hexrl.envs.contract import (
     action_dim,
     descriptor_bounds,
@@ -32,7 +32,7 @@ MUTATIONS = ("polynomial", "gaussian", "iso_line")
 
 
 @dataclass
-class MAPElitesConfig:
+class MAPElitesConfig(CollectorOptions):
     """`MAPElites`' parameters; the defaults are the paper's selected closed-loop settings."""
 
     hidden: list[int] = field(default_factory=lambda: [4, 5])
@@ -61,6 +61,7 @@ class MAPElitesConfig:
     """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         check_hidden(self.hidden)
         for name in ("bins", "batch_size", "initial_batches"):
             at_least(name, getattr(self, name), 1, integer=True)
@@ -90,7 +91,8 @@ class MAPElites(Algorithm):
         seed: seeds the sampling; `set_seed` (which the trainer calls) reseeds it and the env.
         **params: the fields of `MAPElitesConfig` (`hidden`, `bins`, `batch_size`,
             `initial_batches`, `mutation`, `mutation_rate`, `eta`, `sigma`, `sigma_iso`,
-            `sigma_line`, `param_range`).
+            `sigma_line`, `param_range`, and `CollectorOptions`' `collector` and
+            `collector_workers`).
 
     Examples:
         >>> from hexrl.envs import LocomotionEnv
@@ -127,7 +129,7 @@ class MAPElites(Algorithm):
         self.frames = 0
         self.generation = 0
         """Generations after the random start."""
-        self.evaluator = Evaluator(env, self.mlp)
+        self.evaluator = Evaluator(env, self.mlp, **self.config.evaluator_options(), seed=seed or 0)
         self._generator = torch.Generator()
         if seed is not None:
             self._generator.manual_seed(seed)
@@ -135,6 +137,7 @@ class MAPElites(Algorithm):
     def set_seed(self, seed: int) -> None:
         self._generator.manual_seed(seed)
         self.env.set_seed(seed)
+        self.evaluator.set_seed(seed)
 
     def _mutate(self, genes, other, generator) -> torch.Tensor:
         mutation = self.config.mutation
@@ -225,4 +228,5 @@ class MAPElites(Algorithm):
         self.generation = state["generation"]
         self._generator.set_state(state["generator"])
         self.env.set_state(state["env"])
-        self.evaluator.load_state_dict(state["evaluator"], state["env"])
+        # A checkpoint from before collectors has none: its episodes had ended, as after a reset.
+        self.evaluator.load_state_dict(state.get("evaluator"), state["env"])

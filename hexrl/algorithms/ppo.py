@@ -138,7 +138,7 @@ class PPO(Algorithm):
 
     Args:
         env: a TorchRL env with a continuous action spec and an `"observation"` vector, batch
-            `[N]` or `[]` (a task env such as `HexapodEnv` or `AntEnv`, or a Gymnasium env
+            `[N]` or `[]` (a task env such as a `LocomotionEnv` of any robot, or a Gymnasium env
             through `hexrl.make_env`); it must clip actions to its range itself, as the task
             envs do.
         seed: seeds the initial weights; `set_seed` (which the trainer calls) re-draws them.
@@ -353,6 +353,9 @@ class PPO(Algorithm):
             if isinstance(transform, NormalizeObservation):
                 return transform
         return None
+
+    def close(self) -> None:
+        self.collector.shutdown(close_env=False)
 
     def state_dict(self) -> dict[str, Any]:
         return {

@@ -10,7 +10,7 @@ from torch import nn
 
 from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
-from hexrl.algorithms.evaluation import Evaluator
+from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
 from hexrl.envs.contract import action_dim, observation_dim, require_task_env
 from hexrl.policies import MLP
 
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 @dataclass
-class RandomSearchConfig:
+class RandomSearchConfig(CollectorOptions):
     """`RandomSearch`'s parameters."""
 
     hidden: list[int] = field(default_factory=lambda: [4, 5])
@@ -30,6 +30,7 @@ class RandomSearchConfig:
     """Parameters are drawn from U(-param_range, param_range)."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         check_hidden(self.hidden)
         at_least("population_size", self.population_size, 1, integer=True)
         at_least("param_range", self.param_range, 0, strict=True)
@@ -48,7 +49,7 @@ class RandomSearch(Algorithm):
             policy's input.
         seed: seeds the sampling; `set_seed` (which the trainer calls) reseeds it and the env.
         **params: the fields of `RandomSearchConfig` (`hidden`, `population_size`,
-            `param_range`).
+            `param_range`, and `CollectorOptions`' `collector` and `collector_workers`).
 
     Examples:
         >>> from hexrl.envs import LocomotionEnv
@@ -69,7 +70,7 @@ class RandomSearch(Algorithm):
         self.param_range = float(self.config.param_range)
         self.fitness_name = env.fitness_key
         """Metric names use it: `train/best_<fitness_name>`."""
-        self.evaluator = Evaluator(env, self.mlp)
+        self.evaluator = Evaluator(env, self.mlp, **self.config.evaluator_options(), seed=seed or 0)
         self.frames = 0
         self.best_params: torch.Tensor | None = None
         """`[n]` parameters of the fittest policy so far."""
@@ -84,6 +85,7 @@ class RandomSearch(Algorithm):
     def set_seed(self, seed: int) -> None:
         self._generator.manual_seed(seed)
         self.env.set_seed(seed)
+        self.evaluator.set_seed(seed)
 
     def step(self) -> dict[str, float]:
         uniform = torch.rand(self.population_size, self.mlp.num_params, generator=self._generator)
@@ -135,4 +137,5 @@ class RandomSearch(Algorithm):
         self.best_fitness = state["best_fitness"]
         self.best_descriptor = state["best_descriptor"]
         self.env.set_state(state["env"])
-        self.evaluator.load_state_dict(state["evaluator"], state["env"])
+        # A checkpoint from before collectors has none: its episodes had ended, as after a reset.
+        self.evaluator.load_state_dict(state.get("evaluator"), state["env"])

@@ -17,6 +17,8 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
   `frames_per_episode` frames per episode, whether it ended early or not (the paper's count);
 - returns to exactly where it was with `set_state(get_state())`;
 - builds a copy of itself with another N and seed (`like`), for evaluations;
+- optionally has `settings`, its constructor's keyword arguments, so that worker processes can
+  build copies of it (`type(env)(**env.settings)`), which TorchRL's `MultiSyncCollector` needs;
 - optionally offers a fast path: where every episode sees the same observations whatever its
   actions (an open-loop controller without reset noise), `fixed_observations()` returns them
   `[T, O]` and `run_fixed(action [B, T, A])` runs B whole episodes at once, bitwise equal to

@@ -99,6 +99,22 @@ class LocomotionEnv(EnvBase):
         self.robot = physics.robot
         self.backend_options = dict(backend_options or {})
         """The backend's further keyword arguments, as given."""
+        self.settings = {
+            "robot": robot,
+            "controller": controller,
+            "num_envs": num_envs,
+            "backend": backend,
+            "reset_noise_scale": reset_noise_scale,
+            "num_threads": num_threads,
+            "seed": seed,
+            "device": str(physics.device),
+            "contact": contact,
+            "backend_options": self.backend_options,
+        }
+        """The constructor's arguments: `type(env)(**env.settings)` builds a twin (in another
+        process, too)."""
+        if type(self) is not LocomotionEnv:
+            del self.settings["robot"]  # the subclass fixes it
         self.contact_kind = contact
         """What the contact flags (and so the descriptor) count: "any" or "ground"."""
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
@@ -224,20 +240,9 @@ class LocomotionEnv(EnvBase):
         return self.run_open_loop(action)
 
     def like(self, num_envs: int, *, seed: int | None = None) -> LocomotionEnv:
-        """A new env of this robot, controller, backend, device, contact rule and reset noise,
-        with `num_envs` envs (the task contract's copy, for evaluations)."""
-        kwargs = {} if type(self) is not LocomotionEnv else {"robot": self.robot.name}
-        return type(self)(
-            **kwargs,
-            controller=self.controller,
-            num_envs=num_envs,
-            backend=self.backend_name,
-            reset_noise_scale=self.task.reset_noise_scale,
-            seed=seed,
-            device=self.device,
-            contact=self.contact_kind,
-            backend_options=self.backend_options,
-        )
+        """A new env of this robot, controller, backend, device, contact rule, reset noise and
+        threads, with `num_envs` envs (the task contract's copy, for evaluations)."""
+        return type(self)(**{**self.settings, "num_envs": num_envs, "seed": seed})
 
     def get_state(self) -> dict:
         """Everything the N envs need to continue bitwise: physics, episode counters and each

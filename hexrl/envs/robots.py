@@ -59,8 +59,9 @@ def _hexapod_spec() -> mujoco.MjSpec:
 
 
 ANT_FEET = ("left_ankle_geom", "right_ankle_geom", "third_ankle_geom", "fourth_ankle_geom")
-"""The geoms of the Ant's four lower legs, front left, front right, back, right back: the
-legs whose ground contact the descriptor counts."""
+"""The geoms of the Ant's four lower legs, in ant.xml's order (its bodies `front_left_leg`,
+`front_right_leg`, `back_leg`, `right_back_leg`, at +x+y, -x+y, -x-y and +x-y of the torso):
+the legs whose ground contact the descriptor counts."""
 
 
 def ant_xml_path() -> Path:

@@ -74,7 +74,10 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
         contextlib.redirect_stdout(log),
         contextlib.redirect_stderr(log),
     ):
-        metrics = trainer.train()
+        try:
+            metrics = trainer.train()
+        finally:
+            trainer.algorithm.close()  # collectors' worker processes: Ray reuses this one
     ended = time.time()
     result = {
         "run": planned.id,

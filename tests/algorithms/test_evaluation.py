@@ -3,6 +3,7 @@ episode per slot and batch, and an exact resume."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
@@ -137,3 +138,60 @@ def test_a_slot_whose_episode_ended_early_starts_the_next_batch_afresh():
         assert env.steps.tolist() == [0, 0, 0]  # every slot starts the next batch at step 0
         expected = torch.tanh(torch.tensor(0.5)) * torch.tensor([3.0, 5.0, 5.0])
         torch.testing.assert_close(result.fitness, expected)
+
+
+def test_rollout_and_the_collector_give_bitwise_the_same_episodes_with_reset_noise():
+    mlp = MLP(18, 18, [3])
+    results = []
+    for collector in ("Collector", "rollout"):
+        env = HexapodEnv(controller="closed_loop", num_envs=3, num_threads=1, seed=5)
+        evaluator = Evaluator(env, mlp, collector=collector)
+        results.append([evaluator(_params(mlp, 5, seed=k)) for k in range(2)])
+    for a, b in zip(*results, strict=True):
+        assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.slow
+def test_worker_processes_collect_the_same_episodes_and_resume_from_their_seed():
+    mlp = MLP(18, 18, [3])
+    params = [_params(mlp, 4, seed=k) for k in range(3)]
+
+    def env(noise: float) -> HexapodEnv:
+        return HexapodEnv(
+            controller="closed_loop", num_envs=4, num_threads=1, reset_noise_scale=noise
+        )
+
+    # Without reset noise the workers' episodes are the N slots' own, bitwise.
+    here = Evaluator(env(0.0), mlp)(params[0])
+    workers = Evaluator(env(0.0), mlp, collector="MultiSyncCollector", workers=2)
+    try:
+        assert all(torch.equal(a, b) for a, b in zip(here, workers(params[0]), strict=True))
+    finally:
+        workers.close()
+    # With it, a batch's noise follows from the seed and the batch's number.
+    straight = Evaluator(env(0.1), mlp, collector="MultiSyncCollector", workers=2, seed=7)
+    try:
+        first = straight(params[0])
+        state = straight.state_dict()
+        rest = [straight(p) for p in params[1:]]
+    finally:
+        straight.close()
+    resumed = Evaluator(env(0.1), mlp, collector="MultiSyncCollector", workers=2)
+    resumed.load_state_dict(state, env_state={})
+    try:
+        again = [resumed(p) for p in params[1:]]
+    finally:
+        resumed.close()
+    assert state == {"seed": 7, "batch": 1} and not torch.equal(first.fitness, here.fitness)
+    for a, b in zip(rest, again, strict=True):
+        assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_bad_collector_settings_name_them():
+    env = HexapodEnv(controller="closed_loop", num_envs=3, num_threads=1)
+    with pytest.raises(ValueError, match=r"collector must be one of \['Collector', 'Multi"):
+        Evaluator(env, MLP(18, 18, [2]), collector="collector")
+    with pytest.raises(ValueError, match=r"collector_workers \(2\) must divide the env's 3"):
+        Evaluator(env, MLP(18, 18, [2]), collector="MultiSyncCollector", workers=2)
+    with pytest.raises(ValueError, match=r"MultiSyncCollector builds the env .* Uneven has none"):
+        Evaluator(Uneven(2), MLP(1, 1, [1]), collector="MultiSyncCollector", workers=2)

@@ -153,6 +153,23 @@ def test_the_env_runs_on_warp_with_the_same_specs_and_resumes_bitwise():
     env.close()
 
 
+def test_the_ant_runs_on_warp_and_agrees_until_its_feet_first_touch_the_ground():
+    from torchrl.envs.utils import check_env_specs
+
+    env = hexrl.make_env("ant", backend="warp", device="cpu", controller="closed_loop", num_envs=2)
+    check_env_specs(env)
+    assert env.action_spec.shape == (2, 8) and env.observation_spec["descriptor"].shape == (2, 4)
+    target = action_to_control(random_gaits(2, seed=0, robot="ant")[:, :6], "ant")
+    zeros8 = torch.zeros(2, 8, dtype=torch.float64)
+    warp = WarpBackend(2, device="cpu", robot="ant").run_episodes(target, zeros8, zeros8)
+    mujoco = MujocoBackend(2, num_threads=1, robot="ant").run_episodes(target, zeros8, zeros8)
+    gap = (warp.qpos.to(torch.float64) - mujoco.qpos).abs().amax(-1)  # [2, 7]
+    # Falling from 0.75 m for 3 control steps (0.15 s), the two engines agree to float32
+    # rounding; from the first ground contact on they part by centimetres, unlike the
+    # hexapod's micrometres (README: not the integrator, not the geoms' margins).
+    assert (gap[:, :4] < 1e-5).all()
+
+
 def test_bad_arguments_are_errors_that_name_them():
     with pytest.raises(ValueError, match="num_threads must be None for backend 'warp'"):
         WarpBackend(2, device="cpu", num_threads=2)
