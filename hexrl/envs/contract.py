@@ -28,7 +28,7 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
 from __future__ import annotations
 
 import inspect
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import torch
 from tensordict import TensorDictBase
@@ -36,7 +36,6 @@ from torchrl.data import Bounded
 from torchrl.envs import EnvBase
 
 
-@runtime_checkable
 class TaskEnv(Protocol):
     """The contract above, as a protocol for type checkers; `is_task_env` checks it at run
     time."""
