@@ -135,17 +135,18 @@ def evaluate(args: argparse.Namespace) -> int:
         threads = {"num_threads": 1} if config.env.backend == "mujoco" else {}  # a few episodes
         env = build_env(config.env, seed=args.seed, num_envs=args.episodes, **threads)
         result = evaluate_policy(env, policy)
-        what, unit = env.fitness_key, " (m)" if env.fitness_key == "distance" else ""
+        what, unit = env.fitness_key, "m" if env.fitness_key == "distance" else ""
     where = config.env.name if config.env.is_gym else f"{config.env.name}, {config.env.controller}"
     print(f"{path}: {args.episodes} episodes ({where}, seed {args.seed})")
     d = result.descriptor.shape[-1]
     columns = f"   descriptor: contact fraction of legs 0-{d - 1}" if d else ""
-    print(f"{'episode':>7} {what + unit:>13}{columns}")
+    header = f"{what} ({unit})" if unit else what
+    print(f"{'episode':>7} {header:>13}{columns}")
     for i, (score, c) in enumerate(
         zip(result.fitness.tolist(), result.descriptor.tolist(), strict=True)
     ):
         print(f"{i:>7} {score:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
-    print(f"mean {what} {float(result.fitness.mean()):.3f}{unit.replace('(', '').replace(')', '')}")
+    print(f"mean {what} {float(result.fitness.mean()):.3f}" + (f" {unit}" if unit else ""))
     env.close()
     return 0
 
@@ -182,12 +183,13 @@ def info(args: argparse.Namespace) -> int:
     from importlib.util import find_spec
 
     from hexrl.envs.backends import available_backends, available_cores
+    from hexrl.envs.robots import available_robots
 
     packages = ["hexrl", "torch", "torchrl", "tensordict", "mujoco", "gymnasium", "numpy"]
     print(f"python {platform.python_version()} ({platform.platform()})")
     for name in packages:
         print(f"{name} {version(name)}")
-    print("robots: ant, hexapod (hexrl.envs.robots; plugins may add more)")
+    print(f"robots: {', '.join(available_robots())} (plugins may register more)")
     print(f"backends: {', '.join(available_backends())}")
     for name in ("mujoco-warp", "warp-lang"):
         try:

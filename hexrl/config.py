@@ -61,8 +61,9 @@ class EnvConfig:
     """The backend's device ("cpu", "cuda", "cuda:1"); None: its own default ("cpu" for
     "mujoco", "cuda" for "warp")."""
     reset_noise_scale: float | None = None
-    """U(-1, 1) times this is added to the joints at reset; None: 0.1 closed loop, 0 open
-    loop (the paper's PPO code's default; the paper's text states no reset noise)."""
+    """U(-1, 1) times this is added to the joints at reset; None: the robot's default (the
+    hexapod: 0.1 closed loop, 0 open loop, the paper's PPO code's default; the paper's text
+    states no reset noise; the Ant: 0)."""
     contact: str = "any"
     """What a leg's contact flag (and so the descriptor) counts: "any" contact of its lower
     leg, as the lab's descriptor code and the shipped configs; "ground": only contacts with
@@ -147,7 +148,8 @@ class CheckpointConfig:
 
 @dataclass
 class EvaluationConfig:
-    """Evaluations of the current policy, logged as `eval/distance`."""
+    """Evaluations of the current policy, logged as `eval/<fitness>` (the robots':
+    `eval/distance`; a Gymnasium env's: `eval/return`)."""
 
     every: int | None = None
     """Frames between evaluations; None: no evaluation."""
@@ -199,7 +201,8 @@ class RunConfig:
     total_frames: int = 10_000_000
     """The budget in frames (simulated control steps); `2e7` is accepted."""
     run_dir: str | None = None
-    """Where the run writes; None: `runs/<algorithm>/<controller or gym id>/seed<seed>-<time>`."""
+    """Where the run writes; None: `runs/<algorithm>/<robot>/<controller>/seed<seed>-<time>`
+    (`runs/<algorithm>/<gym id>/...` for a Gymnasium env)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     log: LogConfig = field(default_factory=LogConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
@@ -218,7 +221,8 @@ class RunConfig:
                 f"env.name {self.env.name!r} is not a task env (no fitness or descriptor per "
                 f"episode): algorithm {self.algorithm.name!r} needs one of {available_robots()}"
             )
-        check = getattr(self.algorithm, "check_num_envs", None)  # PPO's batch against N
+        # Parameters that must fit the env's N: PPO's batch, MultiSyncCollector's workers.
+        check = getattr(self.algorithm, "check_num_envs", None)
         if check is not None:
             try:
                 check(self.env.num_envs, "env.num_envs")

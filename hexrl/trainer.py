@@ -141,7 +141,8 @@ class Trainer:
             if self.run_dir is not None and checkpoint.list_checkpoints(self.run_dir):
                 raise FileExistsError(
                     f"run_dir {self.run_dir} already holds a run; continue it with "
-                    f"Trainer.resume({str(self.run_dir)!r}) or choose another run_dir"
+                    f"Trainer.resume({str(self.run_dir)!r}, ...) (a config's run: "
+                    "hexrl.builders.resume or `hexrl train --resume`) or choose another run_dir"
                 )
             self._seed()
         for hook in self.hooks:

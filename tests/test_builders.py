@@ -103,3 +103,15 @@ def test_a_config_run_resumes_through_the_builders_and_not_without_them(tmp_path
     assert isinstance(build_run(config)[0], type(algorithm)) and not isinstance(
         algorithm, MAPElites
     )
+
+
+def test_collector_options_are_checked_against_the_env_when_the_config_loads():
+    config = load_config(CONFIGS / "map_elites/ant.yaml", ["algorithm.collector=rollout"])
+    assert config.algorithm.collector == "rollout"
+    with pytest.raises(ConfigError, match=r"collector_workers \(3\) must divide env.num_envs"):
+        load_config(
+            CONFIGS / "map_elites/ant.yaml",
+            ["algorithm.collector=MultiSyncCollector", "algorithm.collector_workers=3"],
+        )
+    with pytest.raises(ConfigError, match=r"algorithm.collector must be one of"):
+        load_config(CONFIGS / "random_search/ant.yaml", ["algorithm.collector=Multi"])

@@ -24,8 +24,9 @@ class Algorithm(abc.ABC):
     An algorithm's parameters are defined once, as the fields of its `Config` dataclass (with
     their defaults, docs and checks in `__post_init__`): the constructor takes them as keyword
     arguments (`self.config = self.configure(params)`), and a run config's `algorithm:`
-    section holds the same fields. `hexrl.algorithms.register_algorithm` makes the class a
-    run config's `algorithm.name`.
+    section holds the same fields; a `Config` may define `check_num_envs(num_envs, label)`,
+    which a run config's validation calls with `env.num_envs`.
+    `hexrl.algorithms.register_algorithm` makes the class a run config's `algorithm.name`.
     """
 
     Config: ClassVar[type]

@@ -97,6 +97,15 @@ class CollectorOptions:
         check_choice("collector", self.collector, COLLECTORS)
         at_least("collector_workers", self.collector_workers, 1, integer=True)
 
+    def check_num_envs(self, num_envs: int, label: str = "the env's N") -> None:
+        """Raises ValueError unless "MultiSyncCollector"'s workers divide the env's N (`label`
+        names it in the message)."""
+        if self.collector == "MultiSyncCollector" and num_envs % self.collector_workers:
+            raise ValueError(
+                f"collector_workers ({self.collector_workers}) must divide {label} "
+                f"({num_envs}) for MultiSyncCollector"
+            )
+
     def evaluator_options(self) -> dict[str, Any]:
         return {"collector": self.collector, "workers": self.collector_workers}
 
@@ -143,13 +152,13 @@ class Evaluator:
         seed: int = 0,
     ) -> None:
         self.env = require_task_env(env, "Evaluator")
-        CollectorOptions(collector, workers)  # checks them
         n = env.batch_size[0]
+        CollectorOptions(collector, workers).check_num_envs(n)  # checks them
         if collector == "MultiSyncCollector":
-            if n % workers:
+            if env.device is not None and env.device.type != "cpu":
                 raise ValueError(
-                    f"collector_workers ({workers}) must divide the env's {n} envs for "
-                    "MultiSyncCollector"
+                    f"MultiSyncCollector runs its worker processes' envs on the CPU; this env "
+                    f"is on {env.device} (one process with the GPU backend needs no workers)"
                 )
             if not hasattr(env, "settings"):
                 raise ValueError(
@@ -221,10 +230,11 @@ class Evaluator:
                 self._collector = Collector(env, policy, **kwargs)
             else:
                 per_worker = n // self.workers
-                threads = max(1, available_cores() // self.workers)
                 settings = {**env.settings, "num_envs": per_worker, "seed": None}
-                if "num_threads" in settings and env.backend_name == "mujoco":
-                    settings["num_threads"] = threads
+                if settings.get("backend", "mujoco") == "mujoco" and "num_threads" in settings:
+                    # The cores the env had (a study gives each run some), shared out.
+                    cores = settings["num_threads"] or available_cores()
+                    settings["num_threads"] = max(1, cores // self.workers)
                 makers = [
                     functools.partial(_worker_env, type(env), settings, w * per_worker)
                     for w in range(self.workers)
@@ -248,7 +258,8 @@ class Evaluator:
         resets the env; `env_state` puts it back where the checkpoint left it)."""
         self.close()
         if self.collector_name == "MultiSyncCollector":
-            self._seed, self._batch = state["seed"], state["batch"]
+            if state is not None and "batch" in state:  # else a run saved by another collector
+                self._seed, self._batch = state["seed"], state["batch"]
             return
         if state is None:
             return
@@ -307,7 +318,7 @@ def evaluate_policy(
     Returns:
         The N episodes' results, on the CPU.
     """
-    n = env.batch_size[0]
+    n = env.batch_size[0] if env.batch_size else 1  # an unbatched env is one episode
     if isinstance(policy, torch.nn.Module) and env.device != torch.device("cpu"):
         policy = copy.deepcopy(policy).to(env.device)
     task = is_task_env(env)
@@ -326,6 +337,8 @@ def evaluate_policy(
     module = TensorDictModule(policy, in_keys=["observation"], out_keys=["action"])
     with torch.no_grad():
         data = env.rollout(max_steps, module, break_when_any_done=False)["next"]
+    if not env.batch_size:
+        data = data.unsqueeze(0)  # [T] to [1, T]
     descriptor_key = env.descriptor_key if task else "descriptor"
     return _episode_results(env, data, n, fitness_key, descriptor_key)
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -370,6 +371,7 @@ class PPO(Algorithm):
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        state = _upgrade(state, list(self.env.batch_size))
         self.frames, self.iterations = state["frames"], state["iterations"]
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
@@ -382,6 +384,35 @@ class PPO(Algorithm):
             return
         self.env.set_state(state["env"])
         load_collector_state(self.collector, state["collector"])
+
+
+_OLD_LAYER = {
+    "actor": re.compile(r"^(module\.0\.module\.0\.)(\d+)\.(weight|bias)$"),
+    "critic": re.compile(r"^(module\.)(\d+)\.(weight|bias)$"),
+}
+"""Before the networks were `MLPPolicy`s (hexrl 0.1.0 up to its task contract), their linear
+layers were `nn.Sequential` items 0, 2, 4, ...; now they are `layers.0`, `layers.1`, ..."""
+
+
+def _upgrade(state: dict[str, Any], batch: list[int]) -> dict[str, Any]:
+    """A PPO state from before the task contract, in today's layout (a newer one as it is):
+    the networks' layer names, and the collector's carrier moved into its state."""
+    if "carrier" not in state:
+        return state
+    state = dict(state)
+    for net, pattern in _OLD_LAYER.items():
+        state[net] = {
+            pattern.sub(lambda m: f"{m[1]}layers.{int(m[2]) // 2}.{m[3]}", key): value
+            for key, value in state[net].items()
+        }
+    collector = state["collector"]
+    state["collector"] = {
+        "frames": collector["frames"],
+        "iter": collector["iter"],
+        "carrier": state.pop("carrier"),
+        "carrier_batch": batch,
+    }
+    return state
 
 
 def _explained_variance(data: TensorDictBase) -> float:

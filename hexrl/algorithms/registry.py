@@ -4,8 +4,9 @@ gives it.
 An algorithm's record is its class (a `hexrl.algorithms.Algorithm`): its parameters
 (`Config`), its headline metric (`headline_metric`), its policy export (`policy`) and its
 picture (`figure`). Registering a class from outside the package makes it a config's
-`algorithm.name`; a run config's `plugins:` list names the modules that register theirs, so
-that `hexrl train` and `Trainer.resume` import them first.
+`algorithm.name`; a run config's `plugins:` list names the modules that register theirs, which
+reading the config imports first (`hexrl.config.load_config`, and `config_from_dict` when a
+checkpoint's config is rebuilt on resume).
 """
 
 from __future__ import annotations

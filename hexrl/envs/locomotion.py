@@ -113,8 +113,6 @@ class LocomotionEnv(EnvBase):
         }
         """The constructor's arguments: `type(env)(**env.settings)` builds a twin (in another
         process, too)."""
-        if type(self) is not LocomotionEnv:
-            del self.settings["robot"]  # the subclass fixes it
         self.contact_kind = contact
         """What the contact flags (and so the descriptor) count: "any" or "ground"."""
         super().__init__(device=physics.device, batch_size=torch.Size([num_envs]))
@@ -126,7 +124,6 @@ class LocomotionEnv(EnvBase):
         )
         self.episode_steps = self.frames_per_episode = self.robot.episode_steps
         """T: episodes end by then, and an algorithm charges T frames per episode."""
-        self.num_threads = num_threads
         self._make_specs(num_envs, obs_dim)
 
     @property
@@ -277,7 +274,8 @@ class HexapodEnv(LocomotionEnv):
         torch.Size([2, 6])
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, robot: str = "hexapod", **kwargs) -> None:
+        _check_robot(robot, "hexapod", "HexapodEnv")
         super().__init__(robot="hexapod", **kwargs)
 
 
@@ -298,5 +296,12 @@ class AntEnv(LocomotionEnv):
         (torch.Size([2, 8]), torch.Size([2, 8]))
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, robot: str = "ant", **kwargs) -> None:
+        _check_robot(robot, "ant", "AntEnv")
         super().__init__(robot="ant", **kwargs)
+
+
+def _check_robot(robot: object, name: str, cls: str) -> None:
+    robot_name = getattr(robot, "name", robot)
+    if robot_name != name:
+        raise ValueError(f"{cls} is the {name}'s env, got robot={robot_name!r}")

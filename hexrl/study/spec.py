@@ -19,11 +19,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
-from hexrl.algorithms.registry import available_algorithms
+from hexrl.algorithms.registry import available_algorithms, import_plugins
 from hexrl.config import ConfigError, first_line, read_layers
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
@@ -247,12 +248,15 @@ def _check(spec: StudySpec) -> None:
     if not spec.algorithms:
         raise ValueError("algorithms must name at least one algorithm")
     for name, entry in spec.algorithms.items():
-        check_choice("algorithms key", name, available_algorithms())
         if not entry.config:
             raise ValueError(f"algorithms.{name}.config must name a base run config")
         base = spec.base_config(name)
         if not base.is_file():
             raise ValueError(f"algorithms.{name}.config: {base} does not exist")
+        # The base config's plugins may register the algorithm this key names.
+        plugins = (yaml.safe_load(base.read_text()) or {}).get("plugins") or []
+        import_plugins(plugins if isinstance(plugins, list) else [])
+        check_choice("algorithms key", name, available_algorithms())
         for key, param in entry.search.items():
             param.check(f"algorithms.{name}.search.{key}")
     check_choice("budget", spec.budget, spec.budgets)

@@ -191,7 +191,23 @@ def test_bad_collector_settings_name_them():
     env = HexapodEnv(controller="closed_loop", num_envs=3, num_threads=1)
     with pytest.raises(ValueError, match=r"collector must be one of \['Collector', 'Multi"):
         Evaluator(env, MLP(18, 18, [2]), collector="collector")
-    with pytest.raises(ValueError, match=r"collector_workers \(2\) must divide the env's 3"):
+    with pytest.raises(ValueError, match=r"collector_workers \(2\) must divide the env's N \(3\)"):
         Evaluator(env, MLP(18, 18, [2]), collector="MultiSyncCollector", workers=2)
     with pytest.raises(ValueError, match=r"MultiSyncCollector builds the env .* Uneven has none"):
         Evaluator(Uneven(2), MLP(1, 1, [1]), collector="MultiSyncCollector", workers=2)
+
+
+def test_an_unbatched_env_is_one_episode():
+    from torchrl.envs import GymEnv, RewardSum, TransformedEnv
+
+    from hexrl.algorithms import evaluate_policy
+
+    env = TransformedEnv(GymEnv("Pendulum-v1"), RewardSum(), auto_unwrap=False)
+    env.set_seed(0)
+    result = evaluate_policy(
+        env,
+        lambda obs: torch.zeros(*obs.shape[:-1], 1),
+        fitness_key="episode_reward",
+        max_steps=200,
+    )
+    assert result.fitness.shape == (1,) and result.fitness.item() < 0

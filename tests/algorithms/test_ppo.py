@@ -203,3 +203,38 @@ def test_a_discrete_action_env_is_refused():
     env = GymEnv("CartPole-v1")
     with pytest.raises(ValueError, match=r"PPO needs a continuous action spec.*OneHot"):
         PPO(env, frames_per_batch=64, num_minibatches=2)
+
+
+@pytest.mark.slow
+def test_a_checkpoint_from_before_the_task_contract_resumes_bitwise(make_ppo, tmp_path):
+    total = 4 * BATCH
+    straight = make_ppo()
+    hexrl.Trainer(straight, total, seed=3).train()
+    first = hexrl.Trainer(
+        make_ppo(), total, hooks=[Checkpoint(2 * BATCH), Interrupt()], seed=3, run_dir=tmp_path
+    )
+    with pytest.raises(KeyboardInterrupt):
+        first.train()
+    # Rewrite the checkpoint as the code before wrote it: the networks as nn.Sequential
+    # (linear layers at 0, 2, ...), the carrier beside the collector's counters.
+    (path,) = (tmp_path / "checkpoints").glob("*.pt")
+    payload = torch.load(path, weights_only=True)
+    state = payload["algorithm"]
+
+    def old(key: str) -> str:
+        for k in range(3):
+            key = key.replace(f"layers.{k}.", f"{2 * k}.")
+        return key
+
+    state["actor"] = {old(k): v for k, v in state["actor"].items()}
+    state["critic"] = {old(k): v for k, v in state["critic"].items()}
+    collector = state["collector"]
+    state["carrier"] = collector["carrier"]
+    state["collector"] = {"frames": collector["frames"], "iter": collector["iter"]}
+    assert "module.0.module.0.0.weight" in state["actor"] and "module.2.weight" in state["critic"]
+    torch.save(payload, path)
+    resumed = make_ppo()
+    hexrl.Trainer.resume(tmp_path, algorithm=resumed, hooks=[]).train()
+    for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)

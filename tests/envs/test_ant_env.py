@@ -127,3 +127,14 @@ def test_bad_robot_arguments_name_them():
         env = AntEnv(num_envs=3, num_threads=1)
         env.reset()
         env.step(TensorDict(action=torch.zeros(3, 18), batch_size=[3]))
+
+
+def test_copies_keep_the_robot_and_the_robot_classes_refuse_another():
+    class Mine(hexrl.envs.LocomotionEnv):
+        pass
+
+    mine = Mine(robot="ant", num_envs=2, num_threads=1)
+    assert mine.like(1).robot.name == "ant" and type(mine.like(1)) is Mine
+    assert AntEnv(num_envs=1, num_threads=1).like(2).robot.name == "ant"
+    with pytest.raises(ValueError, match=r"AntEnv is the ant's env, got robot='hexapod'"):
+        AntEnv(robot="hexapod")
