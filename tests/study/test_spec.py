@@ -163,3 +163,22 @@ def test_a_restart_refuses_edited_base_configs(tmp_path):
     ppo.write_text(ppo.read_text().replace("learning_rate: 2.7175e-3", "learning_rate: 1.0e-3"))
     with pytest.raises(StudyError, match=r"the base configs \[.*ppo/open_loop.yaml'\] changed"):
         check_base_configs(tmp_path / "study", plan)
+
+
+def test_an_algorithm_from_a_plugin_can_be_studied(tmp_path, monkeypatch):
+    plugin = Path(__file__).parents[1] / "data" / "hill_climber.py"
+    (tmp_path / "my_hill_climber.py").write_text(plugin.read_text())
+    monkeypatch.syspath_prepend(str(tmp_path))
+    base = tmp_path / "hill.yaml"
+    base.write_text(
+        "plugins: [my_hill_climber]\nenv: {controller: open_loop}\n"
+        "algorithm: {name: hill_climber}\n"
+    )
+    text = OPEN.read_text().replace("config: ../", f"config: {SPECS.parent}/")
+    text = text.replace(
+        f"config: {SPECS.parent}/random_search/open_loop.yaml", f"config: {base}"
+    ).replace("random_search", "hill_climber")
+    path = tmp_path / "spec.yaml"
+    path.write_text(text)
+    spec = load_spec(path)
+    assert "hill_climber" in spec.algorithms and spec.base_config("hill_climber") == base
