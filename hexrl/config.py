@@ -20,7 +20,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
-from hexrl._checks import check_choice
+from hexrl._checks import at_least, check_choice
 from hexrl.algorithms.registry import available_algorithms, get_algorithm, import_plugins
 from hexrl.algorithms.registry import section_type as _section_type
 from hexrl.envs.backends import available_backends, check_backend_options
@@ -32,13 +32,6 @@ from hexrl.envs.task import CONTROLLERS
 
 class ConfigError(ValueError):
     """A config file or override is missing, malformed or invalid."""
-
-
-def _at_least(name: str, value: float | None, low: float, *, strict: bool = False) -> None:
-    if value is None:
-        return
-    if value < low or (strict and value == low):
-        raise ValueError(f"{name} must be {'>' if strict else '>='} {low}, got {value}")
 
 
 @dataclass
@@ -92,9 +85,9 @@ class EnvConfig:
         check_choice("controller", self.controller, CONTROLLERS)
         check_choice("backend", self.backend, available_backends())
         check_choice("contact", self.contact, CONTACTS)
-        _at_least("num_envs", self.num_envs, 1)
-        _at_least("reset_noise_scale", self.reset_noise_scale, 0)
-        _at_least("num_threads", self.num_threads, 1)
+        at_least("num_envs", self.num_envs, 1)
+        at_least("reset_noise_scale", self.reset_noise_scale, 0)
+        at_least("num_threads", self.num_threads, 1)
         if self.backend == "warp" and self.num_threads is not None:
             raise ValueError(
                 f"num_threads is for backend 'mujoco'; backend 'warp' takes none, "
@@ -128,8 +121,8 @@ class LogConfig:
     `RUN_DIR/elites.jsonl`, and one at the end; None: none."""
 
     def __post_init__(self) -> None:
-        _at_least("image_every", self.image_every, 1)
-        _at_least("elites_every", self.elites_every, 1)
+        at_least("image_every", self.image_every, 1)
+        at_least("elites_every", self.elites_every, 1)
 
 
 @dataclass
@@ -142,8 +135,8 @@ class CheckpointConfig:
     """The newest files kept."""
 
     def __post_init__(self) -> None:
-        _at_least("every", self.every, 1)
-        _at_least("keep", self.keep, 1)
+        at_least("every", self.every, 1)
+        at_least("keep", self.keep, 1)
 
 
 @dataclass
@@ -159,8 +152,8 @@ class EvaluationConfig:
     """The evaluation env's seed: every evaluation starts from the same states."""
 
     def __post_init__(self) -> None:
-        _at_least("every", self.every, 1)
-        _at_least("episodes", self.episodes, 1)
+        at_least("every", self.every, 1)
+        at_least("episodes", self.episodes, 1)
 
 
 @dataclass
@@ -177,7 +170,7 @@ class EarlyStopConfig:
     """"max": stop at metric >= threshold; "min": at metric <= threshold."""
 
     def __post_init__(self) -> None:
-        _at_least("max_seconds", self.max_seconds, 0, strict=True)
+        at_least("max_seconds", self.max_seconds, 0, strict=True)
         if (self.metric is None) != (self.threshold is None):
             raise ValueError(
                 f"metric and threshold go together, got metric={self.metric!r}, "
@@ -210,8 +203,8 @@ class RunConfig:
     early_stop: EarlyStopConfig = field(default_factory=EarlyStopConfig)
 
     def __post_init__(self) -> None:
-        _at_least("seed", self.seed, 0)
-        _at_least("total_frames", self.total_frames, 1)
+        at_least("seed", self.seed, 0)
+        at_least("total_frames", self.total_frames, 1)
 
     def check_sections(self) -> None:
         """Checks what ties two sections together (the defaults alone need not fit)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import pytest
 import torch
 
@@ -29,19 +31,26 @@ def step_through(env: hexrl.HexapodEnv, action: torch.Tensor):
 
 
 @pytest.fixture
-def make_hexapod():
-    """Builds HexapodEnvs (one thread unless asked) and closes them after the test."""
+def make_robot():
+    """Builds a robot's env, `make_robot(name, **kwargs)` (one thread unless asked), and closes
+    it after the test."""
     envs = []
 
-    def make(**kwargs) -> hexrl.HexapodEnv:
+    def make(name: str, **kwargs):
         kwargs.setdefault("num_threads", 1)
-        env = hexrl.make_env("hexapod", **kwargs)
+        env = hexrl.make_env(name, **kwargs)
         envs.append(env)
         return env
 
     yield make
     for env in envs:
         env.close(raise_if_closed=False)
+
+
+@pytest.fixture
+def make_hexapod(make_robot):
+    """Builds HexapodEnvs (one thread unless asked) and closes them after the test."""
+    return functools.partial(make_robot, "hexapod")
 
 
 @pytest.fixture

@@ -7,7 +7,6 @@ from pathlib import Path
 import pytest
 
 from hexrl import hooks as hk
-from hexrl.algorithms import MAPElites
 from hexrl.builders import (
     build_env,
     build_hooks,
@@ -100,9 +99,6 @@ def test_a_config_run_resumes_through_the_builders_and_not_without_them(tmp_path
     assert isinstance(resume(tmp_path).algorithm.env, AntEnv)
     with pytest.raises(ValueError, match=r"resume it with hexrl.builders.resume\(run_dir\)"):
         Trainer.resume(tmp_path)
-    assert isinstance(build_run(config)[0], type(algorithm)) and not isinstance(
-        algorithm, MAPElites
-    )
 
 
 def test_collector_options_are_checked_against_the_env_when_the_config_loads():

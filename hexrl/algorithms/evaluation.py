@@ -27,9 +27,8 @@ from tensordict.nn import TensorDictModule
 from torchrl.data import Unbounded
 from torchrl.envs import EnvBase, Transform
 
-from hexrl._checks import check_choice
+from hexrl._checks import at_least, check_choice
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.algorithms._params import at_least
 from hexrl.envs.backends import available_cores
 from hexrl.envs.contract import is_task_env, require_task_env
 from hexrl.policies import MLP, PopulationPolicy
@@ -168,6 +167,7 @@ class Evaluator:
         self.mlp = mlp
         self.collector_name, self.workers = collector, workers
         self.population = PopulationPolicy(mlp, n).to(env.device)
+        self._policy = TensorDictModule(self.population, ["observation"], ["action"])
         self._seed, self._batch = seed, 0
         self._collector = None
         self._batches = None
@@ -191,8 +191,9 @@ class Evaluator:
         self.population.set_population(params)
         with torch.no_grad():
             if self.collector_name == "rollout":
-                module = TensorDictModule(self.population, ["observation"], ["action"])
-                data = self.env.rollout(self.env.episode_steps, module, break_when_any_done=False)
+                data = self.env.rollout(
+                    self.env.episode_steps, self._policy, break_when_any_done=False
+                )
                 return _episode_results(self.env, data["next"], len(params))
             if self._collector is None:
                 self._make_collector()
@@ -226,8 +227,7 @@ class Evaluator:
             # "The env may hold policy transforms": it holds none.
             warnings.simplefilter("ignore", FutureWarning)
             if self.collector_name == "Collector":
-                policy = TensorDictModule(self.population, ["observation"], ["action"])
-                self._collector = Collector(env, policy, **kwargs)
+                self._collector = Collector(env, self._policy, **kwargs)
             else:
                 per_worker = n // self.workers
                 settings = {**env.settings, "num_envs": per_worker, "seed": None}

@@ -9,8 +9,7 @@ import torch
 from torch import nn
 
 import hexrl.algorithms.operators as operators
-from hexrl._checks import check_choice
-from hexrl.algorithms._params import at_least, check_hidden
+from hexrl._checks import at_least, check_choice, check_hidden
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import Algorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator

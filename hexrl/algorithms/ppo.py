@@ -32,8 +32,8 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from hexrl._checks import at_least, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.algorithms._params import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
 from hexrl.envs.contract import is_task_env
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import nn
 
-from hexrl.algorithms._params import at_least, check_hidden
+from hexrl._checks import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
 from hexrl.envs.contract import action_dim, observation_dim, require_task_env

@@ -21,6 +21,9 @@ import mujoco
 import torch
 
 from hexrl._checks import check_choice
+
+# The registry lives in `hexrl.envs.backends` (no torch there); its names stay importable here.
+from hexrl.envs.backends import available_backends, backend_options, make_backend, register_backend
 from hexrl.envs.robots import Robot, get_robot
 
 JOINT_QPOS = slice(7, None)
@@ -209,14 +212,6 @@ def num_legs(model: mujoco.MjModel) -> int:
         legs += 1
     return legs
 
-
-# The registry lives in `hexrl.envs.backends` (no torch there); these names stay importable here.
-from hexrl.envs.backends import (  # noqa: E402
-    available_backends,
-    backend_options,
-    make_backend,
-    register_backend,
-)
 
 __all__ = [
     "CONTACTS",

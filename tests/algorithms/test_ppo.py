@@ -74,18 +74,25 @@ class Interrupt(Hook):
             raise KeyboardInterrupt
 
 
+def _straight_and_interrupted(make_ppo, run_dir, total: int) -> PPO:
+    """Trains one PPO straight to `total` frames, and another into `run_dir` with a checkpoint
+    after 2 iterations and a crash in the third; returns the straight one."""
+    straight = make_ppo()
+    hexrl.Trainer(straight, total, seed=3).train()
+    first = hexrl.Trainer(
+        make_ppo(), total, hooks=[Checkpoint(2 * BATCH), Interrupt()], seed=3, run_dir=run_dir
+    )
+    with pytest.raises(KeyboardInterrupt):
+        first.train()
+    return straight
+
+
 @pytest.mark.slow
 def test_resume_through_the_trainer_is_bitwise_the_uninterrupted_run(make_ppo, tmp_path):
     """Networks, Adam's moments, the normalisers, the envs mid-episode and torch's generator
     all come back: 6 iterations straight equal 2 + 4 across a checkpoint."""
     total = 6 * BATCH
-    straight = make_ppo()
-    hexrl.Trainer(straight, total, seed=3).train()
-    first = hexrl.Trainer(
-        make_ppo(), total, hooks=[Checkpoint(2 * BATCH), Interrupt()], seed=3, run_dir=tmp_path
-    )
-    with pytest.raises(KeyboardInterrupt):
-        first.train()
+    straight = _straight_and_interrupted(make_ppo, tmp_path, total)
     resumed = make_ppo()
     hexrl.Trainer.resume(tmp_path, algorithm=resumed, hooks=[Checkpoint(2 * BATCH)]).train()
     assert resumed.frames == straight.frames == total
@@ -207,14 +214,7 @@ def test_a_discrete_action_env_is_refused():
 
 @pytest.mark.slow
 def test_a_checkpoint_from_before_the_task_contract_resumes_bitwise(make_ppo, tmp_path):
-    total = 4 * BATCH
-    straight = make_ppo()
-    hexrl.Trainer(straight, total, seed=3).train()
-    first = hexrl.Trainer(
-        make_ppo(), total, hooks=[Checkpoint(2 * BATCH), Interrupt()], seed=3, run_dir=tmp_path
-    )
-    with pytest.raises(KeyboardInterrupt):
-        first.train()
+    straight = _straight_and_interrupted(make_ppo, tmp_path, 4 * BATCH)
     # Rewrite the checkpoint as the code before wrote it: the networks as nn.Sequential
     # (linear layers at 0, 2, ...), the carrier beside the collector's counters.
     (path,) = (tmp_path / "checkpoints").glob("*.pt")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import gymnasium
@@ -18,18 +19,8 @@ from hexrl.envs.contract import descriptor_bounds, descriptor_dim, require_task_
 
 
 @pytest.fixture
-def make_ant():
-    envs = []
-
-    def make(**kwargs) -> AntEnv:
-        kwargs.setdefault("num_threads", 1)
-        env = hexrl.make_env("ant", **kwargs)
-        envs.append(env)
-        return env
-
-    yield make
-    for env in envs:
-        env.close(raise_if_closed=False)
+def make_ant(make_robot):
+    return functools.partial(make_robot, "ant")
 
 
 @pytest.mark.parametrize("controller", ["open_loop", "closed_loop"])
