@@ -18,7 +18,6 @@ from torchrl.envs import (
     DoubleToFloat,
     EnvBase,
     RewardSum,
-    SerialEnv,
     TransformedEnv,
 )
 
@@ -34,7 +33,7 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
     """The env a config describes; keyword `overrides` replace its fields (e.g. num_envs).
 
     A robot's name gives its `LocomotionEnv`. A Gymnasium env (`name="gym:<id>"`) comes as
-    `num_envs` TorchRL `GymEnv`s in a `SerialEnv` (one `GymEnv` when `num_envs` is 1), with
+    `make_env` gives it (one `GymEnv`, or Gymnasium's sync vector env of `num_envs`), with
     float32 observations and actions clipped to the action spec's bounds: hexrl's algorithms
     rely on the env to clip, as the task envs do.
     """
@@ -56,10 +55,7 @@ def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -
 
 
 def _gym_env(name: str, num_envs: int, seed: int | None) -> EnvBase:
-    def one() -> EnvBase:
-        return make_env(name)
-
-    env = one() if num_envs == 1 else SerialEnv(num_envs, one)
+    env = make_env(name, num_envs=num_envs)
     spec = env.action_spec
     transforms = [DoubleToFloat()]
     if isinstance(spec, Bounded):

@@ -214,6 +214,12 @@ class RunConfig:
                 f"env.name {self.env.name!r} is not a task env (no fitness or descriptor per "
                 f"episode): algorithm {self.algorithm.name!r} needs one of {available_robots()}"
             )
+        check_env = getattr(self.algorithm, "check_env", None)
+        if check_env is not None:
+            try:
+                check_env(task_env=not self.env.is_gym)
+            except ValueError as error:
+                raise ValueError(f"algorithm.{error}; env.name is {self.env.name!r}") from None
         # Parameters that must fit the env's N: PPO's batch, MultiSyncCollector's workers.
         check = getattr(self.algorithm, "check_num_envs", None)
         if check is not None:

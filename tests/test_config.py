@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -55,8 +56,12 @@ def test_the_ppo_configs_carry_the_papers_selection_and_env_is_an_override():
         2.7175e-3,
     )
     assert opened.entropy_coeff == 1.4938e-4
-    gym = load_config(PPO_CLOSED_LOOP, ["env=gym:HalfCheetah-v5", "env.num_envs=1"])
-    assert gym.env.name == "gym:HalfCheetah-v5" and gym.algorithm == a
+    gym = load_config(
+        PPO_CLOSED_LOOP,
+        ["env=gym:HalfCheetah-v5", "env.num_envs=1", "algorithm.staggered_starts=false"],
+    )
+    assert gym.env.name == "gym:HalfCheetah-v5"
+    assert gym.algorithm == dataclasses.replace(a, staggered_starts=False)
 
 
 def test_one_key_moves_a_config_to_the_warp_backend():
@@ -146,6 +151,11 @@ def test_bad_overrides_name_the_key(overrides, message):
         (["algorithm.learning_rate=0"], r"algorithm.learning_rate must be a number > 0, got 0"),
         (["algorithm.clip_epsilon=-0.2"], r"algorithm.clip_epsilon must be a number > 0, got -0.2"),
         (["algorithm.lmbda=1.5"], r"algorithm.lmbda must be in \[0, 1\], got 1.5"),
+        (
+            ["env=gym:HalfCheetah-v5", "env.num_envs=1"],
+            r"algorithm.staggered_starts needs a task env \(episodes of a fixed length\); set "
+            r"staggered_starts=false; env.name is 'gym:HalfCheetah-v5'",
+        ),
     ],
 )
 def test_bad_ppo_settings_name_the_setting(overrides, message):

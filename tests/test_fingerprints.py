@@ -21,6 +21,9 @@ SMALL += ["log.progress=false", "evaluation.every=20000", "evaluation.episodes=2
 ME = ["total_frames=40000", "algorithm.batch_size=20"]
 PPO = ["total_frames=4096", "env.num_envs=8", "algorithm.frames_per_batch=2048"]
 PPO += ["algorithm.num_minibatches=4", "algorithm.num_epochs=2"]
+# The path from before staggered starts and the compiled loss (which the closed-loop config
+# now turns on): the lean collection policy and the loss loop change no bit of it.
+PPO += ["algorithm.staggered_starts=false", "algorithm.compile=false"]
 CASES = {
     "me_open": ("map_elites/open_loop.yaml", [*ME, "env.num_envs=20"]),
     "me_closed": ("map_elites/closed_loop.yaml", [*ME, "env.num_envs=20"]),

@@ -2,12 +2,12 @@
 # hidden [5, 5], clip 0.27059, learning rate 1.52e-5, no entropy bonus, 10 epochs of
 # 32 minibatches over batches of 32 Ki frames, γ 0.99, λ 0.95.
 # Run:  hexrl train configs/ppo/closed_loop.yaml total_frames=3e6   (a short run)
-#       hexrl train configs/ppo/closed_loop.yaml env=gym:HalfCheetah-v5   (any Gymnasium env)
+#       hexrl train configs/ppo/gym_mujoco.yaml env=gym:Hopper-v5   (any Gymnasium env)
 seed: 0
 total_frames: 1_598_599_800   # the closed-loop budget MAP-Elites gets: (24,001 + 2) x 200 x 333
 env:
   controller: closed_loop
-  num_envs: 64                # 64 x 512 steps: every batch holds >= 1.5 episodes of each env
+  num_envs: 256               # 256 x 128 steps, staggered (below); the paper ran 1 env x 32 Ki
   reset_noise_scale: 0.1      # the PPO code's default (ppo_cpp); the paper states no reset noise
 algorithm:
   name: ppo
@@ -27,6 +27,9 @@ algorithm:
   bootstrap_truncated: false  # the paper's code: the 5 s limit is terminal; true is correct
   normalize_observations: true
   normalize_rewards: true
+  staggered_starts: true      # hexrl's: env i's first episode is cut at 333 - floor(333 i / 256)
+                              # steps, so every batch sees each step of the 5 s episode ~98 times
+  compile: true               # torch.compile of ClipPPOLoss (hexrl's speed, not the paper's)
 checkpoint:
   every: 10_000_000
 evaluation:

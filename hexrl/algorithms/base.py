@@ -25,7 +25,8 @@ class Algorithm(abc.ABC):
     their defaults, docs and checks in `__post_init__`): the constructor takes them as keyword
     arguments (`self.config = self.configure(params)`), and a run config's `algorithm:`
     section holds the same fields; a `Config` may define `check_num_envs(num_envs, label)`,
-    which a run config's validation calls with `env.num_envs`.
+    which a run config's validation calls with `env.num_envs`, and `check_env(task_env)`,
+    called with whether the env is a task env.
     `hexrl.algorithms.register_algorithm` makes the class a run config's `algorithm.name`.
     """
 

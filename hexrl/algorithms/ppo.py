@@ -34,9 +34,12 @@ from torchrl.objectives.value import GAE
 
 from hexrl._checks import at_least, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
+from hexrl.algorithms._compile import compile_losses
+from hexrl.algorithms._sampler import GaussianSampler
 from hexrl.algorithms.base import Algorithm
 from hexrl.envs.contract import is_task_env
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
+from hexrl.envs.stagger import StaggeredStarts
 from hexrl.policies import MLPPolicy, NormalizedPolicy
 
 _LOSS_KEYS = (
@@ -48,6 +51,14 @@ _LOSS_KEYS = (
     "state_value",
 )
 """What a minibatch needs: `ClipPPOLoss` with precomputed advantages and value clipping."""
+
+_LOGGED = {
+    "loss_objective": "policy_loss",
+    "loss_critic": "value_loss",
+    "kl_approx": "kl_approx",
+    "clip_fraction": "clip_fraction",
+}
+"""`ClipPPOLoss`'s outputs averaged over an iteration's minibatches, and their `ppo/` names."""
 
 
 def _continuous_action_dim(env: EnvBase) -> int:
@@ -99,6 +110,18 @@ class PPOConfig:
     """Running normalisation of observations, clipped to ±10 (frozen in `policy()`)."""
     normalize_rewards: bool = True
     """Rewards divided by the running deviation of the discounted return, clipped to ±10."""
+    staggered_starts: bool = False
+    """Cut env i's first episode short, after `T - floor(i T / N)` of its T steps, so that the
+    N envs' episodes run out of phase and a batch of fewer than T steps per env still sees
+    every step of the episode (`hexrl.envs.StaggeredStarts`; a task env only). Not the
+    paper's: it ran one env. The shortened first episodes are trained on and charged, but not
+    counted in `train/` metrics."""
+    compile: bool = False
+    """Compile the loss with `torch.compile` (one graph of `ClipPPOLoss` and its backward;
+    needs a C++ compiler, and the first iteration spends seconds compiling; Dynamo compiles
+    the losses of up to 8 PPOs in one process, later ones run eager). The same loss, in other
+    kernels: runs are reproducible and resume bitwise, but are not bitwise those of
+    `compile: false`."""
 
     def __post_init__(self) -> None:
         check_hidden(self.hidden)
@@ -116,6 +139,14 @@ class PPOConfig:
             raise ValueError(
                 f"frames_per_batch ({self.frames_per_batch}) must be divisible by "
                 f"num_minibatches ({self.num_minibatches})"
+            )
+
+    def check_env(self, *, task_env: bool) -> None:
+        """Raises ValueError if `staggered_starts` is set for an env that is not a task env."""
+        if self.staggered_starts and not task_env:
+            raise ValueError(
+                "staggered_starts needs a task env (episodes of a fixed length); "
+                "set staggered_starts=false"
             )
 
     def check_num_envs(self, num_envs: int, label: str = "the env's N") -> None:
@@ -177,12 +208,24 @@ class PPO(Algorithm):
         """The task env's fitness (its episodes' metrics: `train/<fitness_name>_mean`); None
         off the task contract (then `train/return_mean`)."""
 
-        transforms = [RewardSum()]
+        self.stagger = None
+        """The `StaggeredStarts` transform (`staggered_starts`), else None."""
+        transforms = []
+        if c.staggered_starts:
+            steps = getattr(env, "episode_steps", None)
+            if not isinstance(steps, int):
+                raise ValueError(
+                    "staggered_starts needs an env whose episodes have a fixed length "
+                    f"(episode_steps, as task envs have); {type(env).__name__} has none"
+                )
+            self.stagger = StaggeredStarts(num_envs, steps)
+            transforms.append(self.stagger)
+        transforms.append(RewardSum())
         if c.normalize_observations:
             transforms.append(NormalizeObservation((observation_dim,)))
         if c.normalize_rewards:
             transforms.append(ScaleReward(num_envs, gamma=gamma))
-        device = env.device if env.device is not None else torch.device("cpu")
+        self._device = device = env.device if env.device is not None else torch.device("cpu")
         self.train_env = TransformedEnv(env, Compose(*transforms).to(device), auto_unwrap=False)
         """The env PPO collects from: `env` plus episode returns and the normalisations."""
 
@@ -192,10 +235,9 @@ class PPO(Algorithm):
         self.scale = AddStateIndependentNormalScale(action_dim, init_value=self.log_std_init)
         for module in (self.mean, self.value, self.scale):
             module.to(device)  # the env's: collection and updates stay on one device
+        net = nn.Sequential(self.mean, self.scale)
         self.actor = ProbabilisticActor(
-            TensorDictModule(
-                nn.Sequential(self.mean, self.scale), ["observation"], ["loc", "scale"]
-            ),
+            TensorDictModule(net, ["observation"], ["loc", "scale"]),
             in_keys=["loc", "scale"],
             distribution_class=IndependentNormal,
             return_log_prob=True,
@@ -217,6 +259,9 @@ class PPO(Algorithm):
             # The modules are used as they are: no per-call parameter swapping.
             functional=False,
         )
+        self._losses = self._minibatch_losses
+        if c.compile:
+            self._losses = compile_losses(self.loss, self._minibatch_losses)
         self.gae = GAE(gamma=gamma, lmbda=lmbda, value_network=self.critic)
         if not c.bootstrap_truncated:
             self.gae.set_keys(terminated="done")
@@ -227,14 +272,19 @@ class PPO(Algorithm):
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(frames_per_batch, device=device),
             sampler=SamplerWithoutReplacement(),
-            batch_size=frames_per_batch // num_minibatches,
+            # One sample is a whole epoch, a permutation of the batch, which `_iterate` splits
+            # into minibatches: the minibatches of sampling each one, gathered once.
+            batch_size=frames_per_batch,
         )
         with warnings.catch_warnings():
             # The collector warns that the env may hold policy transforms; it holds none.
             warnings.simplefilter("ignore", FutureWarning)
             self.collector = Collector(
                 self.train_env,
-                self.actor,
+                # The actor's draw, without its TensorDict modules (the loss keeps those).
+                TensorDictModule(
+                    GaussianSampler(net), ["observation"], ["action", "action_log_prob"]
+                ),
                 frames_per_batch=frames_per_batch,
                 total_frames=-1,
                 auto_register_policy_transforms=False,
@@ -269,6 +319,8 @@ class PPO(Algorithm):
     def set_seed(self, seed: int) -> None:
         self._init_weights(seed)
         self.env.set_seed(seed)
+        if self.stagger is not None:
+            self.stagger.restart()
         self.collector.reset()
 
     def step(self) -> dict[str, float]:
@@ -298,27 +350,23 @@ class PPO(Algorithm):
             self.gae(data)
         self.buffer.empty()
         self.buffer.extend(data.select(*_LOSS_KEYS).reshape(-1))
-        sums: dict[str, torch.Tensor] = {}
-        for _ in range(self.num_epochs * self.num_minibatches):
-            losses = self.loss(self.buffer.sample())
-            total = losses["loss_objective"] + losses["loss_critic"]
-            if self.loss.entropy_bonus:
-                total = total + losses["loss_entropy"]
-            self.optimizer.zero_grad()
-            total.backward()
-            nn.utils.clip_grad_norm_(self._params, self.max_grad_norm, foreach=True)
-            self.optimizer.step()
-            for key in ("loss_objective", "loss_critic", "kl_approx", "clip_fraction"):
-                sums[key] = sums.get(key, 0) + losses[key].detach()
+        sums = torch.zeros(len(_LOGGED), device=self._device)
+        size = self.frames_per_batch // self.num_minibatches
+        for _ in range(self.num_epochs):
+            for minibatch in self.buffer.sample().split(size):
+                total, logged = self._losses(minibatch)
+                self.optimizer.zero_grad()
+                total.backward()
+                nn.utils.clip_grad_norm_(self._params, self.max_grad_norm, foreach=True)
+                self.optimizer.step()
+                sums += logged
         self.collector.update_policy_weights_()
         self.frames += data.numel()
         self.iterations += 1
         steps = self.num_epochs * self.num_minibatches
+        means = [total / steps for total in sums.tolist()]
         metrics = {
-            "ppo/policy_loss": float(sums["loss_objective"]) / steps,
-            "ppo/value_loss": float(sums["loss_critic"]) / steps,
-            "ppo/kl_approx": float(sums["kl_approx"]) / steps,
-            "ppo/clip_fraction": float(sums["clip_fraction"]) / steps,
+            **{f"ppo/{name}": mean for name, mean in zip(_LOGGED.values(), means, strict=True)},
             "ppo/entropy": self.entropy(),
             "ppo/explained_variance": _explained_variance(data),
             "ppo/learning_rate": self.learning_rate,
@@ -328,6 +376,15 @@ class PPO(Algorithm):
         }
         metrics.update(_episode_metrics(data, self.fitness_name))
         return metrics
+
+    def _minibatch_losses(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """The loss to minimise on one minibatch, and `[4]` the detached values `_LOGGED`
+        names."""
+        losses = self.loss(batch)
+        total = losses["loss_objective"] + losses["loss_critic"]
+        if self.loss.entropy_bonus:
+            total = total + losses["loss_entropy"]
+        return total, torch.stack([losses[key].detach() for key in _LOGGED])
 
     def entropy(self) -> float:
         """The policy's entropy in nats; state-independent, as its deviation is."""
@@ -428,6 +485,8 @@ def _episode_metrics(data: TensorDictBase, fitness: str | None) -> dict[str, flo
     robots' distance), or the undiscounted, unnormalised return off the task contract; none
     if none ended."""
     done = data["next", "done"].squeeze(-1)
+    if ("next", "shortened") in data.keys(True):
+        done = done & ~data["next", "shortened"].squeeze(-1)
     if not done.any():
         return {}
     name, key = (

@@ -7,6 +7,8 @@ the task contract the algorithms read them through.
   18-joint hexapod) and `AntEnv` (Gymnasium's Ant) fix the robot. `hexrl.envs.robots` holds
   the robots (`Robot`, `register_robot`).
 - `make_env(name, **kwargs)`: a robot's name, or `"gym:<id>"` for any Gymnasium env via TorchRL.
+- `StaggeredStarts`: a transform that cuts each env's first episode short, so that N envs run
+  out of phase (PPO's `staggered_starts`).
 - `LocomotionGymEnv`: a single Gymnasium env, registered as `"hexrl/Hexapod-v0"` and
   `"hexrl/Ant-v0"`.
 - `PhysicsBackend`, `make_backend`, `register_backend`, `available_backends`,
@@ -41,10 +43,11 @@ _WHERE = {
         "hexrl.envs.task",
     ),
     "random_gaits": "hexrl.envs.task",
+    "StaggeredStarts": "hexrl.envs.stagger",
 }
 for _name in ("backends", "contract", "gymnasium_env", "locomotion", "make", "mujoco_backend"):
     _WHERE[_name] = f"hexrl.envs.{_name}"
-for _name in ("normalization", "physics", "robots", "task", "warp_backend"):
+for _name in ("normalization", "physics", "robots", "stagger", "task", "warp_backend"):
     _WHERE[_name] = f"hexrl.envs.{_name}"
 __getattr__, __dir__ = lazy_attributes(__name__, _WHERE)
 __all__ = sorted(name for name, where in _WHERE.items() if where != f"hexrl.envs.{name}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from torchrl.envs import EnvBase
 
+from hexrl._checks import check_positive_int
 from hexrl.envs.locomotion import AntEnv, HexapodEnv, LocomotionEnv
 from hexrl.envs.robots import available_robots
 
@@ -26,7 +27,14 @@ def make_env(name: str, **kwargs: object) -> EnvBase:
             "ant": `AntEnv`), or
             "gym:<id>" for any registered Gymnasium env through TorchRL's `GymEnv` (e.g.
             "gym:HalfCheetah-v5", "gym:hexrl/Hexapod-v0").
-        **kwargs: passed to `LocomotionEnv` or to `GymEnv` (and from there to `gymnasium.make`).
+        **kwargs: passed to `LocomotionEnv`, or to `gymnasium.make`; for a Gymnasium env,
+            `num_envs` > 1 makes it Gymnasium's `SyncVectorEnv` of that many (below).
+
+    A Gymnasium env comes through TorchRL: one env as `GymEnv(id)`, N envs as
+    `GymWrapper(gymnasium.make_vec(id, N, vectorization_mode="sync"))` with auto-reset off
+    (TorchRL resets the envs whose episode ended). Not TorchRL's `GymEnv(id, num_envs=N)`,
+    which runs an `AsyncVectorEnv` of N processes: on 2 cores PPO on 8 HalfCheetahs collected
+    at half the speed of the sync vector env, whose N envs step in this process.
 
     Raises:
         ValueError: an unknown name.
@@ -42,7 +50,23 @@ def make_env(name: str, **kwargs: object) -> EnvBase:
     if isinstance(name, str) and name in available_robots():
         return LocomotionEnv(robot=name, **kwargs)
     if isinstance(name, str) and name.startswith(GYM_PREFIX) and len(name) > len(GYM_PREFIX):
-        from torchrl.envs import GymEnv  # imported here: it pulls in the Gym bindings
-
-        return GymEnv(name[len(GYM_PREFIX) :], **kwargs)
+        return _gym_env(name[len(GYM_PREFIX) :], **kwargs)
     raise ValueError(f"name must be one of {env_names()} (e.g. 'gym:HalfCheetah-v5'), got {name!r}")
+
+
+def _gym_env(gym_id: str, num_envs: int = 1, **kwargs: object) -> EnvBase:
+    # Imported here: they pull in the Gym bindings.
+    import gymnasium
+    from torchrl.envs import GymEnv, GymWrapper
+
+    if num_envs == 1:
+        return GymEnv(gym_id, **kwargs)
+    check_positive_int("num_envs", num_envs)
+    vector = gymnasium.make_vec(
+        gym_id,
+        num_envs=num_envs,
+        vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.DISABLED},
+        **kwargs,
+    )
+    return GymWrapper(vector)

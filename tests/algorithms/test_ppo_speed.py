@@ -1,0 +1,122 @@
+"""PPO's speed levers: the collection policy draws what the actor draws, staggered starts
+train on the cut episodes but leave them out of the metrics, the compiled loss is the eager
+loss and resumes bitwise, and Gymnasium envs come vectorised."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+import hexrl
+from hexrl.algorithms import PPO
+from hexrl.hooks import Checkpoint
+
+N, BATCH = 4, 64
+
+
+@pytest.fixture
+def make_ppo(make_hexapod):
+    def make(controller="closed_loop", num_envs=N, **kwargs):
+        kwargs.setdefault("hidden", [3, 4])
+        kwargs.setdefault("frames_per_batch", BATCH)
+        kwargs.setdefault("num_minibatches", 4)
+        kwargs.setdefault("num_epochs", 2)
+        kwargs.setdefault("learning_rate", 1e-3)
+        return PPO(make_hexapod(controller=controller, num_envs=num_envs), **kwargs)
+
+    return make
+
+
+def test_the_collection_policy_draws_bitwise_what_the_actor_draws(make_ppo):
+    ppo = make_ppo(seed=0, log_std_init=-0.5)
+    observation = torch.randn(N, 18, generator=torch.Generator().manual_seed(1))
+    draws = []
+    for module in (ppo.actor, ppo.collector.policy):
+        torch.manual_seed(7)
+        with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+            td = module(TensorDict(observation=observation, batch_size=[N]))
+        draws.append((td["action"], td["action_log_prob"]))
+    assert torch.equal(draws[0][0], draws[1][0]) and torch.equal(draws[0][1], draws[1][1])
+    assert not torch.equal(draws[0][0], ppo.mean(observation))  # a draw, not the mean
+
+
+def test_staggered_starts_train_on_cut_episodes_and_count_only_whole_ones(make_ppo):
+    ppo = make_ppo(controller="open_loop", staggered_starts=True, frames_per_batch=N * 400)
+    ppo.set_seed(0)
+    metrics = ppo.step()
+    # In 400 steps env 0 ends its whole first episode (333 steps); envs 1-3 are cut after
+    # 250, 167 and 84 steps, and their next episodes are still running.
+    assert metrics["train/episodes"] == 1
+    assert ppo.frames == N * 400
+    # Steps 400-799: whole episodes end at 666 (env 0), 583 (env 1), 500 (env 2), 417 and
+    # 750 (env 3).
+    assert ppo.step()["train/episodes"] == 5
+
+
+def test_staggered_starts_need_a_task_env():
+    env = hexrl.make_env("gym:Pendulum-v1")
+    with pytest.raises(ValueError, match=r"staggered_starts needs an env whose episodes have"):
+        PPO(env, frames_per_batch=64, num_minibatches=2, staggered_starts=True)
+
+
+def test_the_compiled_loss_is_the_eager_loss(make_ppo):
+    eager, compiled = make_ppo(seed=0), make_ppo(seed=0, compile=True)
+    batch = TensorDict(
+        observation=torch.randn(16, 18),
+        action=torch.randn(16, 18),
+        action_log_prob=torch.randn(16) - 20,
+        advantage=torch.randn(16, 1),
+        value_target=torch.randn(16, 1),
+        state_value=torch.randn(16, 1),
+        batch_size=[16],
+    )
+    (total_e, logged_e), (total_c, logged_c) = (
+        ppo._losses(batch.clone()) for ppo in (eager, compiled)
+    )
+    assert isinstance(compiled.loss.clip_value, float)
+    torch.testing.assert_close(total_c, total_e, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(logged_c, logged_e, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
+    def make():
+        return make_ppo(staggered_starts=True, compile=True)
+
+    class Crash(hexrl.hooks.Hook):
+        def pre_steps_log(self, trainer):
+            if trainer.iteration == 3:
+                raise KeyboardInterrupt
+
+    total = 5 * BATCH
+    straight = make()
+    hexrl.Trainer(straight, total, seed=3).train()
+    first = hexrl.Trainer(
+        make(), total, hooks=[Checkpoint(2 * BATCH), Crash()], seed=3, run_dir=tmp_path
+    )
+    with pytest.raises(KeyboardInterrupt):
+        first.train()
+    resumed = make()
+    hexrl.Trainer.resume(tmp_path, algorithm=resumed).train()
+    for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert torch.equal(straight.stagger.left, resumed.stagger.left)
+    assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)
+
+
+def test_several_gymnasium_envs_are_one_sync_vector_env():
+    import gymnasium
+
+    env = hexrl.make_env("gym:Pendulum-v1", num_envs=3)
+    assert env.batch_size == (3,)
+    assert isinstance(env._env, gymnasium.vector.SyncVectorEnv)
+    env.set_seed(0)
+    td = env.rollout(250, break_when_any_done=False)
+    done = td["next", "done"].squeeze(-1)
+    assert done.sum(-1).tolist() == [1, 1, 1] and done[:, 199].all()  # 200-step time limit
+    first = td["observation"][:, 0]
+    assert not torch.equal(first[0], first[1])  # each env its own seed
+    with pytest.raises(ValueError, match="num_envs must be >= 1, got 0"):
+        hexrl.make_env("gym:Pendulum-v1", num_envs=0)
