@@ -3,7 +3,8 @@
 One `step()` is one PPO iteration: TorchRL's `Collector` gathers `frames_per_batch` frames
 from the env, `GAE` computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs`
 passes over `num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`,
-with Adam and a global gradient-norm clip (hexapod-facts §4).
+with Adam and a global gradient-norm clip (hexapod-facts §4). For speed, the envs can start
+out of phase (`staggered_starts`) and the loss can be compiled (`compile`).
 
 The actor's mean network is an `hexrl.policies.MLPPolicy` with a linear head (trained in its
 matrix-product mode), so `policy()` is that same module, frozen and exact, behind the frozen
@@ -272,8 +273,8 @@ class PPO(Algorithm):
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(frames_per_batch, device=device),
             sampler=SamplerWithoutReplacement(),
-            # One sample is a whole epoch, a permutation of the batch, which `_iterate` splits
-            # into minibatches: the minibatches of sampling each one, gathered once.
+            # One sample is an epoch, the batch permuted, which `_iterate` splits into
+            # minibatches: those that sampling them one by one gives, gathered in one go.
             batch_size=frames_per_batch,
         )
         with warnings.catch_warnings():
@@ -483,7 +484,7 @@ def _explained_variance(data: TensorDictBase) -> float:
 def _episode_metrics(data: TensorDictBase, fitness: str | None) -> dict[str, float]:
     """Mean and max of the episodes that ended in this batch: the task env's fitness (the
     robots' distance), or the undiscounted, unnormalised return off the task contract; none
-    if none ended."""
+    if none ended. Staggered envs' first episodes (`"shortened"`) are left out."""
     done = data["next", "done"].squeeze(-1)
     if ("next", "shortened") in data.keys(True):
         done = done & ~data["next", "shortened"].squeeze(-1)
