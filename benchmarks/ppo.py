@@ -6,9 +6,9 @@ and on HalfCheetah-v5 against Stable-Baselines3, each measured in one process.
     (a) raw `mujoco.rollout` of whole episodes, all cores, on joint targets PPO's stochastic
         policy produced: the physics limit for PPO's own gaits;
     (b) hexrl: one PPO iteration (collection through TorchRL's `Collector`, then the updates)
-        as `hexrl train` runs the config, and the same with each lever turned back (the levers'
-        shares): 64 envs x 512 steps and the eager loss (the config before its speed-up), then
-        256 staggered envs x 128 steps with the eager loss;
+        as `hexrl train` runs the config (512 staggered envs x 64 steps, compiled loss), and
+        the same with the levers turned back one by one (their shares): 256 envs x 128 steps,
+        then the eager loss, then 64 envs x 512 steps in step (the config before);
     (c) baseline: the config's PPO on TorchRL's `GymEnv("hexrl/Hexapod-v0")`, one env, the way
         a Gymnasium env usually enters TorchRL.
     Targets on a 2-core machine: b/a >= 0.5 and b/c >= 5.
@@ -46,10 +46,13 @@ from hexrl.envs.normalization import NormalizeObservation
 
 CONFIGS = Path(__file__).parents[1] / "configs" / "ppo"
 LEVERS = {
-    "config (256 staggered envs, compiled loss)": [],
-    "512 staggered envs x 64 steps, compiled loss": ["env.num_envs=512"],
-    "256 staggered envs, eager loss": ["algorithm.compile=false"],
-    "64 envs x 512 steps, eager loss (before)": [
+    "config: 512 staggered envs x 64 steps, compiled loss": [],
+    "256 staggered envs x 128 steps, compiled loss": ["env.num_envs=256"],
+    "256 staggered envs x 128 steps, eager loss": [
+        "env.num_envs=256",
+        "algorithm.compile=false",
+    ],
+    "64 envs x 512 steps in step, eager loss (before)": [
         "env.num_envs=64",
         "algorithm.staggered_starts=false",
         "algorithm.compile=false",

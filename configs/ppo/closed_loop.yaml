@@ -7,7 +7,7 @@ seed: 0
 total_frames: 1_598_599_800   # the closed-loop budget MAP-Elites gets: (24,001 + 2) x 200 x 333
 env:
   controller: closed_loop
-  num_envs: 256               # 256 x 128 steps, staggered (below); the paper ran 1 env x 32 Ki
+  num_envs: 512               # 512 x 64 steps, staggered (below); the paper ran 1 env x 32 Ki
   reset_noise_scale: 0.1      # the PPO code's default (ppo_cpp); the paper states no reset noise
 algorithm:
   name: ppo
@@ -27,7 +27,7 @@ algorithm:
   bootstrap_truncated: false  # the paper's code: the 5 s limit is terminal; true is correct
   normalize_observations: true
   normalize_rewards: true
-  staggered_starts: true      # hexrl's: env i's first episode is cut at 333 - floor(333 i / 256)
+  staggered_starts: true      # hexrl's: env i's first episode is cut at 333 - floor(333 i / 512)
                               # steps, so every batch sees each step of the 5 s episode ~98 times
   compile: true               # torch.compile of ClipPPOLoss (hexrl's speed, not the paper's)
 checkpoint:
