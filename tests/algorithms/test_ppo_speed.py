@@ -120,3 +120,17 @@ def test_several_gymnasium_envs_are_one_sync_vector_env():
     assert not torch.equal(first[0], first[1])  # each env its own seed
     with pytest.raises(ValueError, match="num_envs must be >= 1, got 0"):
         hexrl.make_env("gym:Pendulum-v1", num_envs=0)
+
+
+def test_a_vector_env_resets_only_the_envs_whose_episode_ended():
+    env = hexrl.make_env("gym:CartPole-v1", num_envs=3)  # random actions end episodes apart
+    env.set_seed(0)
+    td = env.rollout(60, break_when_any_done=False)
+    done = td["next", "done"].squeeze(-1)
+    i, t = done.nonzero()[0].tolist()
+    assert done[:, t].sum() == 1  # one env ends here ...
+    after = td["observation"][:, t + 1]
+    assert after[i].abs().max() < 0.05  # ... and starts afresh (CartPole resets within ±0.05)
+    # the others go on from where they were
+    others = [k for k in range(3) if k != i]
+    assert torch.equal(after[others], td["next", "observation"][others, t])
