@@ -119,9 +119,8 @@ class PPOConfig:
     counted in `train/` metrics."""
     compile: bool = False
     """Compile the loss with `torch.compile` (one graph of `ClipPPOLoss` and its backward;
-    needs a C++ compiler, and the first iteration spends seconds compiling; Dynamo compiles
-    the losses of up to 8 PPOs in one process, later ones run eager). The same loss, in other
-    kernels: runs are reproducible and resume bitwise, but are not bitwise those of
+    needs a C++ compiler, and the first iteration spends seconds compiling). The same loss, in
+    other kernels: runs are reproducible and resume bitwise, but are not bitwise those of
     `compile: false`."""
 
     def __post_init__(self) -> None:

@@ -61,23 +61,42 @@ def test_staggered_starts_need_a_task_env():
         PPO(env, frames_per_batch=64, num_minibatches=2, staggered_starts=True)
 
 
-def test_the_compiled_loss_is_the_eager_loss(make_ppo):
-    eager, compiled = make_ppo(seed=0), make_ppo(seed=0, compile=True)
-    batch = TensorDict(
-        observation=torch.randn(16, 18),
-        action=torch.randn(16, 18),
-        action_log_prob=torch.randn(16) - 20,
-        advantage=torch.randn(16, 1),
-        value_target=torch.randn(16, 1),
-        state_value=torch.randn(16, 1),
+def _minibatch() -> TensorDict:
+    """16 transitions with what `ClipPPOLoss` reads."""
+    g = torch.Generator().manual_seed(0)
+    return TensorDict(
+        observation=torch.randn(16, 18, generator=g),
+        action=torch.randn(16, 18, generator=g),
+        action_log_prob=torch.randn(16, generator=g) - 20,
+        advantage=torch.randn(16, 1, generator=g),
+        value_target=torch.randn(16, 1, generator=g),
+        state_value=torch.randn(16, 1, generator=g),
         batch_size=[16],
     )
+
+
+def test_the_compiled_loss_is_the_eager_loss(make_ppo):
+    eager, compiled = make_ppo(seed=0), make_ppo(seed=0, compile=True)
+    batch = _minibatch()
     (total_e, logged_e), (total_c, logged_c) = (
         ppo._losses(batch.clone()) for ppo in (eager, compiled)
     )
     assert isinstance(compiled.loss.clip_value, float)
     torch.testing.assert_close(total_c, total_e, rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(logged_c, logged_e, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_process_compiles_the_loss_of_ppo_after_ppo(make_ppo):
+    # Dynamo compiles one code object at most 8 times, and fullgraph makes the ninth an error:
+    # a study's worker trains many PPOs in one process.
+    from torch._dynamo.utils import counters
+
+    batch = _minibatch()
+    before = counters["stats"]["unique_graphs"]
+    for k in range(9):
+        make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._losses(batch.clone())
+    assert counters["stats"]["unique_graphs"] - before == 9
 
 
 @pytest.mark.slow
