@@ -19,6 +19,9 @@ class GaussianSampler(nn.Module):
     """`[*B, O]` observations to `[*B, A]` actions drawn from `IndependentNormal(loc, scale)`
     and their `[*B]` log-probabilities, as `ProbabilisticActor` draws them (reparameterised).
 
+    It always draws: it is the collector's policy, which explores. Where the mean is wanted
+    (evaluation), PPO's `policy()` is.
+
     Args:
         net: maps observations to `(loc, scale)`, each `[*B, A]` (the actor's network).
     """

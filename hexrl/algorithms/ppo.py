@@ -208,24 +208,10 @@ class PPO(Algorithm):
         """The task env's fitness (its episodes' metrics: `train/<fitness_name>_mean`); None
         off the task contract (then `train/return_mean`)."""
 
-        self.stagger = None
-        """The `StaggeredStarts` transform (`staggered_starts`), else None."""
-        transforms = []
-        if c.staggered_starts:
-            steps = getattr(env, "episode_steps", None)
-            if not isinstance(steps, int):
-                raise ValueError(
-                    "staggered_starts needs an env whose episodes have a fixed length "
-                    f"(episode_steps, as task envs have); {type(env).__name__} has none"
-                )
-            self.stagger = StaggeredStarts(num_envs, steps)
-            transforms.append(self.stagger)
-        transforms.append(RewardSum())
-        if c.normalize_observations:
-            transforms.append(NormalizeObservation((observation_dim,)))
-        if c.normalize_rewards:
-            transforms.append(ScaleReward(num_envs, gamma=gamma))
         self._device = device = env.device if env.device is not None else torch.device("cpu")
+        transforms = _transforms(env, c, observation_dim)
+        self.stagger = next((t for t in transforms if isinstance(t, StaggeredStarts)), None)
+        """The `StaggeredStarts` transform (`staggered_starts`), else None."""
         self.train_env = TransformedEnv(env, Compose(*transforms).to(device), auto_unwrap=False)
         """The env PPO collects from: `env` plus episode returns and the normalisations."""
 
@@ -470,6 +456,27 @@ def _upgrade(state: dict[str, Any], batch: list[int]) -> dict[str, Any]:
         "carrier_batch": batch,
     }
     return state
+
+
+def _transforms(env: EnvBase, c: PPOConfig, observation_dim: int) -> list:
+    """What PPO puts between the env and the collector, in order: the staggered starts (which
+    end episodes, so the others see those ends), episode returns, the normalisations."""
+    num_envs = env.batch_size.numel()
+    transforms = []
+    if c.staggered_starts:
+        steps = getattr(env, "episode_steps", None)
+        if not isinstance(steps, int):
+            raise ValueError(
+                "staggered_starts needs a task env (episodes of a fixed length, "
+                f"`episode_steps`); {type(env).__name__} has none"
+            )
+        transforms.append(StaggeredStarts(num_envs, steps))
+    transforms.append(RewardSum())
+    if c.normalize_observations:
+        transforms.append(NormalizeObservation((observation_dim,)))
+    if c.normalize_rewards:
+        transforms.append(ScaleReward(num_envs, gamma=c.gamma))
+    return transforms
 
 
 def _explained_variance(data: TensorDictBase) -> float:

@@ -27,8 +27,10 @@ def make_env(name: str, **kwargs: object) -> EnvBase:
             "ant": `AntEnv`), or
             "gym:<id>" for any registered Gymnasium env through TorchRL's `GymEnv` (e.g.
             "gym:HalfCheetah-v5", "gym:hexrl/Hexapod-v0").
-        **kwargs: passed to `LocomotionEnv`, or to `gymnasium.make`; for a Gymnasium env,
-            `num_envs` > 1 makes it Gymnasium's `SyncVectorEnv` of that many (below).
+        **kwargs: passed to `LocomotionEnv`; for a Gymnasium env, `num_envs` > 1 makes it
+            Gymnasium's `SyncVectorEnv` of that many (below), and the rest go to TorchRL's
+            `GymEnv` (which passes what it does not take to `gymnasium.make`) for one env,
+            to `gymnasium.make_vec` (and so to every env's constructor) for several.
 
     A Gymnasium env comes through TorchRL: one env as `GymEnv(id)`, N envs as
     `GymWrapper(gymnasium.make_vec(id, N, vectorization_mode="sync"))` with auto-reset off

@@ -63,21 +63,22 @@ class StaggeredStarts(Transform):
         self.left.copy_(self.episode_steps - offsets)
         self.shortening.copy_(offsets > 0)
 
-    def _flag(self, like: torch.Tensor) -> torch.Tensor:
-        return self.shortening.reshape(like.shape).to(like.device, copy=True)
+    def _on(self, device: torch.device) -> None:
+        # The countdown lives where the env's flags do: no copy, and no wait for a GPU, a step.
+        if self.left.device != device:
+            self.left, self.shortening = self.left.to(device), self.shortening.to(device)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         done = next_tensordict.get("done")  # [N, 1]
-        shortened = self._flag(done)
-        if self.shortening.any():
-            self.left -= self.shortening.long()
-            ended = done.reshape(-1).cpu()
-            cut = self.shortening & (self.left == 0) & ~ended
-            if cut.any():
-                cut_here = cut.to(done.device).reshape(done.shape)
-                next_tensordict.set("truncated", next_tensordict.get("truncated") | cut_here)
-                next_tensordict.set("done", done | cut_here)
-            self.shortening &= ~(ended | cut)
+        self._on(done.device)
+        shortened = self.shortening.reshape(done.shape).clone()
+        self.left -= self.shortening.long()
+        ended = done.reshape(-1)
+        cut = self.shortening & (self.left == 0) & ~ended
+        cut_here = cut.reshape(done.shape)
+        next_tensordict.set("truncated", next_tensordict.get("truncated") | cut_here)
+        next_tensordict.set("done", done | cut_here)
+        self.shortening &= ~(ended | cut)
         next_tensordict.set("shortened", shortened)
         return next_tensordict
 
@@ -85,7 +86,8 @@ class StaggeredStarts(Transform):
         self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
     ) -> TensorDictBase:
         done = tensordict_reset.get("done")
-        tensordict_reset.set("shortened", self._flag(done))
+        self._on(done.device)
+        tensordict_reset.set("shortened", self.shortening.reshape(done.shape).clone())
         return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

@@ -57,8 +57,16 @@ def test_staggered_starts_train_on_cut_episodes_and_count_only_whole_ones(make_p
 
 def test_staggered_starts_need_a_task_env():
     env = hexrl.make_env("gym:Pendulum-v1")
-    with pytest.raises(ValueError, match=r"staggered_starts needs an env whose episodes have"):
+    with pytest.raises(
+        ValueError,
+        match=r"staggered_starts needs a task env \(episodes of a fixed length, `episode_steps`\); "
+        r"GymEnv has none",
+    ):
         PPO(env, frames_per_batch=64, num_minibatches=2, staggered_starts=True)
+
+
+def _untimed(metrics: dict) -> dict:
+    return {k: v for k, v in metrics.items() if not k.startswith("time/")}
 
 
 def _minibatch() -> TensorDict:
@@ -101,28 +109,45 @@ def test_a_process_compiles_the_loss_of_ppo_after_ppo(make_ppo):
 
 @pytest.mark.slow
 def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
+    batch = N * 40  # 40 steps of each env: the first episodes are cut at 84, 167 and 250
+
     def make():
-        return make_ppo(staggered_starts=True, compile=True)
+        return make_ppo(staggered_starts=True, compile=True, frames_per_batch=batch)
 
     class Crash(hexrl.hooks.Hook):
         def pre_steps_log(self, trainer):
             if trainer.iteration == 3:
                 raise KeyboardInterrupt
 
-    total = 5 * BATCH
+    total = 7 * batch  # 280 steps: the checkpoint at 80, all three cuts after it
     straight = make()
-    hexrl.Trainer(straight, total, seed=3).train()
-    first = hexrl.Trainer(
-        make(), total, hooks=[Checkpoint(2 * BATCH), Crash()], seed=3, run_dir=tmp_path
-    )
+    metrics = hexrl.Trainer(straight, total, seed=3).train()
+    checkpoint = Checkpoint(2 * batch)
+    first = hexrl.Trainer(make(), total, hooks=[checkpoint, Crash()], seed=3, run_dir=tmp_path)
     with pytest.raises(KeyboardInterrupt):
         first.train()
     resumed = make()
-    hexrl.Trainer.resume(tmp_path, algorithm=resumed).train()
+    again = hexrl.Trainer.resume(tmp_path, algorithm=resumed).train()
+    assert _untimed(again) == _untimed(metrics)
     for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
         assert torch.equal(a, b)
-    assert torch.equal(straight.stagger.left, resumed.stagger.left)
+    assert straight.stagger.shortening.tolist() == [False] * N  # every first episode ended
     assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)
+
+
+@pytest.mark.gpu
+def test_staggered_starts_run_on_a_gpu_env():
+    pytest.importorskip("mujoco_warp")
+    if not torch.cuda.is_available():
+        pytest.skip("needs an NVIDIA GPU")
+    from torchrl.envs import TransformedEnv
+
+    from hexrl.envs import StaggeredStarts
+
+    env = hexrl.make_env("hexapod", backend="warp", device="cuda", num_envs=4)
+    td = TransformedEnv(env, StaggeredStarts(4, 333)).rollout(100, break_when_any_done=False)
+    done = td["next", "done"].squeeze(-1)
+    assert done.device.type == "cuda" and done.nonzero()[:, 0].tolist() == [3]  # cut at 84
 
 
 def test_several_gymnasium_envs_are_one_sync_vector_env():
