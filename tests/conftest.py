@@ -66,3 +66,21 @@ def make_search(make_hexapod):
         return RandomSearch(env, **kwargs)
 
     return make
+
+
+@pytest.fixture
+def make_ppo(make_hexapod):
+    """Builds small PPOs: 4 hexapods, batches of 64 frames (16 steps of each env) in 2 epochs
+    of 4 minibatches, [3, 4] nets."""
+
+    def make(controller: str = "closed_loop", num_envs: int = 4, **kwargs):
+        from hexrl.algorithms import PPO
+
+        kwargs.setdefault("hidden", [3, 4])
+        kwargs.setdefault("frames_per_batch", 64)
+        kwargs.setdefault("num_minibatches", 4)
+        kwargs.setdefault("num_epochs", 2)
+        kwargs.setdefault("learning_rate", 1e-3)
+        return PPO(make_hexapod(controller=controller, num_envs=num_envs), **kwargs)
+
+    return make

@@ -17,21 +17,8 @@ from hexrl.config import EnvConfig
 from hexrl.hooks import Checkpoint, Hook
 from hexrl.policies import MLP, MLPPolicy, NormalizedPolicy
 
-N = 4  # envs
-BATCH = 64  # frames per iteration: 16 steps of each env
-
-
-@pytest.fixture
-def make_ppo(make_hexapod):
-    def make(controller="closed_loop", **kwargs):
-        kwargs.setdefault("hidden", [3, 4])
-        kwargs.setdefault("frames_per_batch", BATCH)
-        kwargs.setdefault("num_minibatches", 4)
-        kwargs.setdefault("num_epochs", 2)
-        kwargs.setdefault("learning_rate", 1e-3)
-        return PPO(make_hexapod(controller=controller, num_envs=N), **kwargs)
-
-    return make
+N = 4  # envs, as the make_ppo fixture (tests/conftest.py) builds them
+BATCH = 64  # its frames per iteration: 16 steps of each env
 
 
 def test_an_iteration_collects_a_batch_and_reports_the_papers_diagnostics(make_ppo):

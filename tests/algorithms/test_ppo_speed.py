@@ -13,20 +13,7 @@ import hexrl
 from hexrl.algorithms import PPO
 from hexrl.hooks import Checkpoint
 
-N, BATCH = 4, 64
-
-
-@pytest.fixture
-def make_ppo(make_hexapod):
-    def make(controller="closed_loop", num_envs=N, **kwargs):
-        kwargs.setdefault("hidden", [3, 4])
-        kwargs.setdefault("frames_per_batch", BATCH)
-        kwargs.setdefault("num_minibatches", 4)
-        kwargs.setdefault("num_epochs", 2)
-        kwargs.setdefault("learning_rate", 1e-3)
-        return PPO(make_hexapod(controller=controller, num_envs=num_envs), **kwargs)
-
-    return make
+N, BATCH = 4, 64  # the make_ppo fixture's (tests/conftest.py) envs and frames per iteration
 
 
 def test_the_collection_policy_draws_bitwise_what_the_actor_draws(make_ppo):
