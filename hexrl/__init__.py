@@ -15,6 +15,7 @@ Gymnasium's Ant), on TorchRL and MuJoCo.
 Submodules and names load on first use: `import hexrl` itself imports no torch.
 """
 
+from hexrl._gl import default_gl as _default_gl
 from hexrl._gym import register as _register_gym
 from hexrl._lazy import lazy_attributes
 
@@ -33,4 +34,5 @@ __getattr__, __dir__ = lazy_attributes(__name__, _WHERE)
 __all__ = ["AntEnv", "HexapodEnv", "LocomotionEnv", "Trainer", "algorithms", "envs", "hooks"]
 __all__ += ["make_env", "policies"]
 
+_default_gl()  # before anything imports MuJoCo: its renderer reads MUJOCO_GL once
 _register_gym()

@@ -152,6 +152,25 @@ def build_run(config: RunConfig | dict[str, Any]) -> tuple[Algorithm, list[hk.Ho
     return build_algorithm(config), build_hooks(config)
 
 
+def load_run(run_dir: str | Path) -> tuple[Algorithm, RunConfig, Path]:
+    """The algorithm of a run's newest readable checkpoint with its state loaded, the run's
+    config and the checkpoint's path (what `hexrl evaluate`, `export` and `render` replay).
+
+    Raises:
+        CheckpointError: the run has no readable checkpoint.
+        ValueError: the checkpoint has no config (a run composed in Python).
+    """
+    from hexrl import checkpoint
+
+    path, payload = checkpoint.load_latest(run_dir)
+    if payload["config"] is None:
+        raise ValueError(f"{path} has no config (the run was composed in Python)")
+    config = config_from_dict(payload["config"], source=str(path))
+    algorithm = build_algorithm(config)
+    algorithm.load_state_dict(payload["algorithm"])
+    return algorithm, config, path
+
+
 def resume(run_dir: str | Path, **kwargs: Any) -> Trainer:
     """`Trainer.resume(run_dir, build=build_run, ...)`: continues a run, rebuilding what its
     checkpoint's config describes."""

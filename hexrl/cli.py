@@ -97,18 +97,10 @@ def train(args: argparse.Namespace) -> int:
 
 
 def _load_run(run_dir: str):
-    """The algorithm of a run's newest checkpoint, its state loaded, and the checkpoint path."""
-    from hexrl import checkpoint
-    from hexrl.builders import build_algorithm
-    from hexrl.config import config_from_dict
+    """The algorithm of a run's newest checkpoint, its state loaded, its config and path."""
+    from hexrl.builders import load_run
 
-    path, payload = checkpoint.load_latest(run_dir)
-    if payload["config"] is None:
-        raise ValueError(f"{path} has no config (the run was composed in Python)")
-    config = config_from_dict(payload["config"], source=str(path))
-    algorithm = build_algorithm(config)
-    algorithm.load_state_dict(payload["algorithm"])
-    return algorithm, config, path
+    return load_run(run_dir)
 
 
 def evaluate(args: argparse.Namespace) -> int:
@@ -171,7 +163,41 @@ def export(args: argparse.Namespace) -> int:
     suffix = ".pt" if args.format == "torchscript" else ".state_dict.pt"
     output = Path(args.output or Path(args.run_dir) / f"policy{suffix}")
     observation = getattr(algorithm.env, "observation_name", "observation")
-    print(export_policy(policy, output, format=args.format, observation=observation))
+    drives = {} if config.env.is_gym else {"robot": config.env.name}
+    drives |= {} if config.env.is_gym else {"controller": config.env.controller}
+    print(export_policy(policy, output, format=args.format, observation=observation, env=drives))
+    return 0
+
+
+def render(args: argparse.Namespace) -> int:
+    """Renders a run's policy (or an exported policy.pt), or a gallery of its archive, as a
+    video."""
+    from hexrl.render import render_gallery, render_policy
+
+    source = Path(args.source)
+    size = {"width": args.width, "height": args.height}
+    size = {k: v for k, v in size.items() if v is not None}
+    if args.gallery is not None:
+        if args.cell is not None or args.episodes != 1:
+            return _fail("--gallery draws one episode of each of N elites: no --cell or --episodes")
+        if source.is_file():
+            return _fail(f"--gallery needs a MAP-Elites run directory, got the file {source}")
+        out = args.out or source / "gallery.mp4"
+        path, cells = render_gallery(source, out, args.gallery, seed=args.seed, **size)
+        print(f"{path}: cells {', '.join(map(str, cells))}")
+        return 0
+    out = args.out or (source.parent if source.is_file() else source) / "gait.mp4"
+    path = render_policy(
+        source,
+        out,
+        cell=args.cell,
+        episodes=args.episodes,
+        seed=args.seed,
+        robot=args.robot,
+        controller=args.controller,
+        **size,
+    )
+    print(path)
     return 0
 
 
@@ -209,6 +235,14 @@ def info(args: argparse.Namespace) -> int:
         f"cuda: torch built {'for CUDA ' + cuda if cuda else 'without CUDA'}; "
         f"NVIDIA driver {'present' if driver else 'absent'}"
     )
+    return 0
+
+
+def configs(args: argparse.Namespace) -> int:
+    """Prints the packaged configs' names and descriptions, importing no torch."""
+    from hexrl._packaged import format_configs
+
+    print(format_configs())
     return 0
 
 
@@ -265,7 +299,10 @@ def _fail(message: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from hexrl import __version__
+
     parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hexrl {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     p = commands.add_parser("demo", help="build a robot's env, run episodes, print results")
     p.add_argument("--robot", default="hexapod", help="hexapod (default) or ant")
@@ -279,9 +316,14 @@ def _parser() -> argparse.ArgumentParser:
         "train",
         help="train from a config, or resume a run",
         description="Train from a YAML config with key=value overrides, or resume a run.",
-        epilog="example: hexrl train configs/random_search/open_loop.yaml seed=3 total_frames=2e6",
+        epilog="example: hexrl train random_search/open_loop seed=3 total_frames=2e6",
     )
-    p.add_argument("config", nargs="?", help="a YAML run config, e.g. configs/random_search/...")
+    p.add_argument(
+        "config",
+        nargs="?",
+        help="a YAML run config (a file, or a packaged name from `hexrl configs`, e.g. "
+        "random_search/open_loop)",
+    )
     p.add_argument("overrides", nargs="*", help="key=value config overrides, e.g. seed=3")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue this run from its checkpoint")
     p.set_defaults(run=train)
@@ -305,13 +347,34 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(run=export)
     p = commands.add_parser(
+        "render",
+        help="render a run's gait (or an archive's gallery) as an MP4 or GIF",
+        description="Render episodes of a run's best policy, a MAP-Elites cell's elite or an "
+        "exported policy.pt headless (MuJoCo's renderer), at real-time speed, with the time and "
+        "distance on the frames; or N far-apart elites of an archive side by side.",
+        epilog="examples: hexrl render RUN_DIR --out gait.gif; hexrl render RUN_DIR --gallery 6",
+    )
+    p.add_argument("source", help="a run directory, or a policy.pt from hexrl export")
+    p.add_argument("--out", "-o", help="the video, .mp4 or .gif (default RUN_DIR/gait.mp4, or "
+                   "gallery.mp4 with --gallery)")  # fmt: skip
+    p.add_argument("--cell", type=int, help="MAP-Elites: this cell's elite, not the best")
+    p.add_argument("--episodes", type=int, default=1, help="episodes, one after another")
+    p.add_argument("--gallery", type=int, metavar="N", help="N far-apart elites side by side")
+    p.add_argument("--seed", type=int, default=0, help="seeds the reset noise (default 0)")
+    p.add_argument("--width", type=int, help="frame width in pixels (default 480; tile: 320)")
+    p.add_argument("--height", type=int, help="frame height (default 360; tile: 240)")
+    p.add_argument("--robot", help="for a policy.pt that does not record it, e.g. hexapod")
+    p.add_argument("--controller", choices=["open_loop", "closed_loop"],
+                   help="for a policy.pt that does not record it")  # fmt: skip
+    p.set_defaults(run=render)
+    p = commands.add_parser(
         "study",
         help="run the paper's study (search, replications, statistics, report) on Ray",
         description="Run a study spec on a local Ray (default) or a Ray cluster; the same "
         "command continues a killed study.",
         epilog="example: hexrl study configs/study/open_loop.yaml budget=laptop seed=1",
     )
-    p.add_argument("spec", help="a study spec, e.g. configs/study/open_loop.yaml")
+    p.add_argument("spec", help="a study spec: a file, or a packaged name (study/open_loop)")
     p.add_argument("overrides", nargs="*", help="key=value overrides, e.g. budget=laptop")
     p.add_argument(
         "--dry-run", action="store_true", help="print the plan and its hours, run nothing"
@@ -342,19 +405,22 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=compare)
     p = commands.add_parser("info", help="versions, physics backends and cores")
     p.set_defaults(run=info)
+    p = commands.add_parser("configs", help="list the packaged configs and study specs")
+    p.set_defaults(run=configs)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexrl` command; returns the exit code.
 
-    Each command imports what it needs when it runs: `--help` and `info` import no torch.
+    Each command imports what it needs when it runs: `--help`, `--version`, `info` and
+    `configs` import no torch.
     """
     args = _parser().parse_args(argv)
-    for name in ("num_envs", "episodes", "cores"):
+    for name in ("num_envs", "episodes", "cores", "gallery"):
         if getattr(args, name, None) is not None and getattr(args, name) < 1:
             return _fail(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    if args.command != "info":
+    if args.command not in ("info", "configs"):
         import torch
 
         # The physics threads take every core; torch's own threads would spin against them.
@@ -365,9 +431,10 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(str(error))
     except Exception as error:
         from hexrl.checkpoint import CheckpointError
+        from hexrl.render.scene import RenderError
         from hexrl.study.execute import StudyError
 
-        if isinstance(error, CheckpointError | StudyError):
+        if isinstance(error, CheckpointError | RenderError | StudyError):
             return _fail(str(error))
         raise
 

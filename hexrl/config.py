@@ -1,7 +1,9 @@
-"""Typed run configs: YAML files in `configs/` merged and validated by OmegaConf.
+"""Typed run configs: YAML files (the packaged ones in `hexrl/configs/`, which the checkout's
+`configs/` links to) merged and validated by OmegaConf.
 
 A run config has one section per component; `algorithm.name` picks the algorithm's section
-type. `load_config("configs/random_search/open_loop.yaml", ["seed=3"])` returns a `RunConfig`;
+type. `load_config("configs/random_search/open_loop.yaml", ["seed=3"])` returns a `RunConfig`,
+and so does `load_config("random_search/open_loop", ["seed=3"])` (the packaged config's name);
 an unknown key, a wrong type or a bad value raises `ConfigError` naming the file (or the
 override) and the key's full path, with the nearest valid key where one is close.
 """
@@ -21,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import at_least, check_choice
+from hexrl._packaged import find_config, missing_config_message
 from hexrl.algorithms.registry import available_algorithms, get_algorithm, import_plugins
 from hexrl.algorithms.registry import section_type as _section_type
 from hexrl.envs.backends import available_backends, check_backend_options
@@ -233,7 +236,8 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> RunConfig:
     """Reads a YAML run config, applies `key=value` overrides and validates the result.
 
     Args:
-        path: the YAML file.
+        path: the YAML file, or a packaged config's name (e.g. "map_elites/open_loop"; a file
+            of that path wins).
         overrides: dotted `key=value` strings, e.g. `["seed=3", "algorithm.hidden=[2,2]"]`;
             `env=NAME` is short for `env.name=NAME`.
 
@@ -259,13 +263,17 @@ def read_layers(
     """A YAML file and `key=value` overrides as `(source, data)` layers to merge in order;
     `rewrite` may turn an override into another dotted one first (e.g. a shorthand).
 
+    `path` is a file, or else the name of a packaged config (`hexrl configs` lists them), e.g.
+    "map_elites/open_loop" or "configs/map_elites/open_loop.yaml".
+
     Raises:
-        ConfigError: the file is missing, not YAML or not a mapping, or an override is not
-            `key=value`.
+        ConfigError: the file is missing (and no packaged config has its name), not YAML or not
+            a mapping, or an override is not `key=value`.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{what} {path} does not exist")
+    found = find_config(path)
+    if found is None:
+        raise ConfigError(missing_config_message(path, what))
+    path = found
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as error:

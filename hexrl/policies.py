@@ -13,6 +13,7 @@ distance, are bitwise the same whether it ran in a population, alone, or one ste
 from __future__ import annotations
 
 import itertools
+import json
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -259,8 +260,18 @@ EXPORT_FORMATS = ("torchscript", "state_dict")
 """`export_policy`'s formats."""
 
 
+EXPORT_METADATA = "hexrl.json"
+"""The TorchScript file's extra file holding what the policy drives (`export_policy`'s
+`env`): `torch.jit.load(path, _extra_files={EXPORT_METADATA: ""})`."""
+
+
 def export_policy(
-    policy: nn.Module, path: str | Path, *, format: str = "torchscript", observation: str = ""
+    policy: nn.Module,
+    path: str | Path,
+    *,
+    format: str = "torchscript",
+    observation: str = "",
+    env: dict[str, str] | None = None,
 ) -> Path:
     """Writes an `MLPPolicy` (or a `NormalizedPolicy` over one) as a file that loads without
     hexrl, atomically.
@@ -275,6 +286,9 @@ def export_policy(
             `nn.Sequential` of `MLPPolicy.to_sequential()`.
         observation: what the policy observes (e.g. "clock", "joint_angles"), recorded in the
             state-dict format.
+        env: what it drives, e.g. `{"robot": "hexapod", "controller": "closed_loop"}`
+            (`hexrl render` reads it): the JSON extra file `EXPORT_METADATA` of the TorchScript
+            file, the `"env"` entry of the state-dict format.
 
     Raises:
         ValueError: an unknown format, or a policy that is not an (optionally normalised)
@@ -295,7 +309,8 @@ def export_policy(
             # loads with nothing but torch (`torch.jit.load`) and runs the same arithmetic.
             warnings.simplefilter("ignore", DeprecationWarning)
             scripted = torch.jit.script(policy)
-            write_atomic(path, lambda f: torch.jit.save(scripted, f))
+            extra = {EXPORT_METADATA: json.dumps(env or {})}
+            write_atomic(path, lambda f: torch.jit.save(scripted, f, _extra_files=extra))
         return path
     payload = {
         "state_dict": net.to_sequential().state_dict(),
@@ -303,6 +318,7 @@ def export_policy(
         "activation": "tanh",
         "head": net.head,
         "observation": observation,
+        "env": dict(env or {}),
     }
     if isinstance(policy, NormalizedPolicy):
         payload["observation_norm"] = {"mean": policy.mean, "std": policy.std, "clip": policy.clip}
@@ -312,6 +328,7 @@ def export_policy(
 
 __all__ = [
     "EXPORT_FORMATS",
+    "EXPORT_METADATA",
     "HEADS",
     "MLP",
     "MLPPolicy",

@@ -43,14 +43,14 @@ def test_bad_arguments_exit_non_zero_with_a_message():
     assert out.returncode == 2 and "invalid choice: 'x'" in out.stderr
 
 
+COMMANDS = ("demo", "train", "evaluate", "export", "info", "configs", "study", "report", "compare")
+
+
 @pytest.mark.parametrize(
     "argv",
     [
         ["--help"],
-        *(
-            [c, "--help"]
-            for c in ("demo", "train", "evaluate", "export", "info", "study", "report", "compare")
-        ),
+        *([c, "--help"] for c in COMMANDS),
     ],
 )
 def test_help_exits_zero(argv):

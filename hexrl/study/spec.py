@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
+from hexrl._packaged import find_config, missing_config_message
 from hexrl.algorithms.registry import available_algorithms, import_plugins
 from hexrl.config import ConfigError, first_line, read_layers
 
@@ -200,8 +201,11 @@ class StudySpec:
         return self.budgets[self.budget]
 
     def base_config(self, algorithm: str) -> Path:
-        """The path of an algorithm's base run config."""
-        return (Path(self.source).parent / self.algorithms[algorithm].config).resolve()
+        """The path of an algorithm's base run config: relative to the spec file, or else the
+        packaged config of that name (a spec copied out of the package still finds
+        `../ppo/open_loop.yaml`)."""
+        here, config = Path(self.source).parent, self.algorithms[algorithm].config
+        return (find_config(config, relative_to=here) or here / config).resolve()
 
     def label(self, algorithm: str) -> str:
         return self.algorithms[algorithm].label or algorithm
@@ -211,15 +215,15 @@ class StudySpec:
 
 
 def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
-    """Reads a study spec, applies `key=value` overrides (`budget=laptop`, `seed=1`,
-    `study_dir=...`) and checks it.
+    """Reads a study spec (a file, or a packaged spec's name such as "study/open_loop"),
+    applies `key=value` overrides (`budget=laptop`, `seed=1`, `study_dir=...`) and checks it.
 
     Raises:
         ConfigError: the file is missing or not YAML, a key is unknown, a value has the
             wrong type or is out of range, a range is empty or inverted, a budget names an
             unknown algorithm or is smaller than one step of a run.
     """
-    path = Path(path)
+    path = find_config(path) or Path(path)  # read_layers names what is missing
     layers = read_layers(path, overrides, what="study spec")
     merged: DictConfig = OmegaConf.structured(StudySpec)
     for source, layer in layers:
@@ -252,7 +256,8 @@ def _check(spec: StudySpec) -> None:
             raise ValueError(f"algorithms.{name}.config must name a base run config")
         base = spec.base_config(name)
         if not base.is_file():
-            raise ValueError(f"algorithms.{name}.config: {base} does not exist")
+            missing = missing_config_message(entry.config, "base config")
+            raise ValueError(f"algorithms.{name}.config: {missing}; looked for {base}")
         # The base config's plugins may register the algorithm this key names.
         plugins = (yaml.safe_load(base.read_text()) or {}).get("plugins") or []
         import_plugins(plugins if isinstance(plugins, list) else [])
