@@ -121,6 +121,8 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
             )
     if config.log.tensorboard:
         hooks.append(hk.TensorBoard(image_every=config.log.image_every))
+    if config.log.video_every is not None:
+        hooks.append(hk.Video(config.log.video_every))
     if config.log.metrics_file:
         hooks.append(hk.MetricsFile())
     if config.log.elites_every is not None:

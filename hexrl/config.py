@@ -122,10 +122,19 @@ class LogConfig:
     elites_every: int | None = None
     """Frames between records of the kept solutions' fitnesses (MAP-Elites' elites) in
     `RUN_DIR/elites.jsonl`, and one at the end; None: none."""
+    video_every: int | None = None
+    """Frames between videos of an episode of the current policy in TensorBoard (an animated
+    GIF under `eval/video`, and one at the end; a robot env and `tensorboard: true`); None:
+    none."""
 
     def __post_init__(self) -> None:
         at_least("image_every", self.image_every, 1)
         at_least("elites_every", self.elites_every, 1)
+        at_least("video_every", self.video_every, 1)
+        if self.video_every is not None and not self.tensorboard:
+            raise ValueError(
+                f"video_every ({self.video_every}) logs to TensorBoard: it needs tensorboard: true"
+            )
 
 
 @dataclass
@@ -216,6 +225,11 @@ class RunConfig:
             raise ValueError(
                 f"env.name {self.env.name!r} is not a task env (no fitness or descriptor per "
                 f"episode): algorithm {self.algorithm.name!r} needs one of {available_robots()}"
+            )
+        if self.env.is_gym and self.log.video_every is not None:
+            raise ValueError(
+                f"log.video_every draws hexrl's robots; env.name {self.env.name!r} is a "
+                "Gymnasium env (record it with gymnasium.wrappers.RecordVideo)"
             )
         check_env = getattr(self.algorithm, "check_env", None)
         if check_env is not None:

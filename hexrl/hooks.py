@@ -379,6 +379,82 @@ class Evaluation(Hook):
             self.env.close(raise_if_closed=False)
 
 
+class Video(Hook):
+    """Every `every` frames (and at the end), renders one episode of the algorithm's current
+    policy and logs it to TensorBoard as an animated GIF under `tag` (TensorBoard's Images
+    tab plays it), captioned with the time and the distance walked.
+
+    The episode runs on a one-env copy of the training env (`env.like(1)`) reseeded with
+    `seed` each time, as `Evaluation`'s do; its frames are not charged to the budget. Needs a
+    `TensorBoard` hook in the same trainer and a robot env (`LocomotionEnv`).
+
+    Args:
+        every: frames between videos.
+        seed: the episode env's seed.
+        width, height: the frames' size in pixels (small: a GIF of 167 frames of 240 x 180
+            is about 1 MB).
+        fps: the frame rate to approach, at real-time speed (`hexrl.render.frame_stride`).
+        tag: the TensorBoard tag.
+    """
+
+    def __init__(
+        self,
+        every: int,
+        *,
+        seed: int = 0,
+        width: int = 240,
+        height: int = 180,
+        fps: float = 30.0,
+        tag: str = "eval/video",
+    ) -> None:
+        self.schedule = _Every("every", every)
+        self.seed, self.size, self.fps, self.tag = seed, (width, height), fps, tag
+        self.env = self.scene = self.tensorboard = None
+
+    def setup(self, trainer: Trainer) -> None:
+        from hexrl.envs.locomotion import LocomotionEnv
+        from hexrl.render.scene import Scene
+
+        self.tensorboard = next((h for h in trainer.hooks if isinstance(h, TensorBoard)), None)
+        if self.tensorboard is None:
+            raise ValueError("the Video hook logs to TensorBoard: add a TensorBoard hook too")
+        env = trainer.algorithm.env
+        if not isinstance(env, LocomotionEnv):
+            raise ValueError(
+                f"the Video hook draws hexrl's robots, the training env is {type(env).__name__}"
+            )
+        self.env = env.like(1)
+        width, height = self.size
+        self.scene = Scene(env.robot, width=width, height=height)
+
+    def post_steps_log(self, trainer: Trainer, metrics: dict[str, float]) -> None:
+        if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
+            return
+        from tensorboard.compat.proto.summary_pb2 import Summary
+
+        from hexrl.render.recording import record_episodes
+        from hexrl.render.video import encode, episode_frames, frame_stride
+
+        self.env.set_seed(self.seed)
+        recording = record_episodes(self.env, trainer.algorithm.policy())
+        frames = episode_frames(self.scene, recording, 0, fps=self.fps)
+        _, rate = frame_stride(recording.control_dt, self.fps)
+        _, height, width, channels = frames.shape
+        # The summary torch's `SummaryWriter.add_video` writes, encoded with imageio: torch
+        # encodes with `moviepy.editor`, which moviepy 2 no longer has.
+        image = Summary.Image(height=height, width=width, colorspace=channels,
+                              encoded_image_string=encode(frames, ".gif", rate))  # fmt: skip
+        summary = Summary(value=[Summary.Value(tag=self.tag, image=image)])
+        writer = self.tensorboard.logger.experiment
+        writer._get_file_writer().add_summary(summary, trainer.frames)  # as add_video does
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self.scene is not None:
+            self.scene.close()
+        if self.env is not None:
+            self.env.close(raise_if_closed=False)
+
+
 class EarlyStop(Hook):
     """Stops training once any condition holds: frames, wall-clock seconds (summed over
     resumed sessions), or `metric` reaching `threshold`.
@@ -433,4 +509,5 @@ __all__ = [
     "MetricsFile",
     "Progress",
     "TensorBoard",
+    "Video",
 ]

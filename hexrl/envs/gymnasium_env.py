@@ -3,6 +3,7 @@ and "hexrl/Ant-v0"."""
 
 from __future__ import annotations
 
+import os
 from typing import Any, ClassVar
 
 import gymnasium
@@ -28,6 +29,11 @@ class LocomotionGymEnv(gymnasium.Env):
         controller: "closed_loop" or "open_loop".
         reset_noise_scale: as in `LocomotionEnv`.
         backend: a registered physics backend name.
+        render_mode: None, "rgb_array" (`render()` returns the robot from a camera that
+            follows it, `[height, width, 3]` uint8, as Gymnasium's `RecordVideo` and TorchRL's
+            `GymEnv(..., from_pixels=True)` take it) or "human" (MuJoCo's viewer window; needs
+            a display).
+        width, height: the rendered image's size in pixels.
 
     Examples:
         >>> env = gymnasium.make("hexrl/Ant-v0", controller="open_loop")
@@ -36,7 +42,7 @@ class LocomotionGymEnv(gymnasium.Env):
         ((1,), (8,), (4,))
     """
 
-    metadata: ClassVar[dict] = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": ["human", "rgb_array"]}
 
     def __init__(
         self,
@@ -44,7 +50,22 @@ class LocomotionGymEnv(gymnasium.Env):
         reset_noise_scale: float | None = None,
         backend: str = "mujoco",
         robot: str = "hexapod",
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        if render_mode == "human" and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.name == "nt"
+        ):
+            raise ValueError(
+                "render_mode='human' opens MuJoCo's viewer and needs a display (DISPLAY is "
+                "unset); use render_mode='rgb_array' for images"
+            )
         obs_dim = observation_dim(controller, robot)
         # One env: one thread where the backend has a pool, and numpy's device.
         threads = {"num_threads": 1} if backend == "mujoco" else {}
@@ -56,6 +77,11 @@ class LocomotionGymEnv(gymnasium.Env):
         low, high = (0.0, 1.0) if controller == "open_loop" else (-np.pi, np.pi)
         self.observation_space = gymnasium.spaces.Box(low, high, (obs_dim,), np.float32)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.num_joints,), np.float32)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": 1 / physics.robot.control_dt}
+        self._size = (width, height)
+        self._scene = None  # built on the first render: OpenGL only where it is used
+        self._viewer = None
 
     def _observation(self) -> np.ndarray:
         return self.task.observation()[0].numpy()
@@ -95,7 +121,33 @@ class LocomotionGymEnv(gymnasium.Env):
             self._info(diverged),
         )
 
+    def render(self) -> np.ndarray | None:
+        """The robot now: `[height, width, 3]` uint8 in "rgb_array" mode; in "human" mode the
+        viewer window shows it (and None is returned); None without a render mode."""
+        if self.render_mode is None:
+            return None
+        if self._scene is None:
+            from hexrl.render.scene import Scene
+
+            width, height = self._size
+            self._scene = Scene(self.task.backend.robot, width=width, height=height)
+        qpos = self.task.backend.qpos[0].numpy()
+        if self.render_mode == "rgb_array":
+            return self._scene.frame(qpos)
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self._scene.model, self._scene.data)
+        self._scene.data.qpos[:] = qpos
+        mujoco.mj_forward(self._scene.model, self._scene.data)
+        self._viewer.sync()
+        return None
+
     def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+        if self._scene is not None:
+            self._scene.close()
         self.task.backend.close()
 
 

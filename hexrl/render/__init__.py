@@ -22,7 +22,7 @@ _WHERE = {
     ),
     **dict.fromkeys(["check_video_path", "write_video"], "hexrl.render.video"),
     **dict.fromkeys(["diverse_cells", "gallery_frames"], "hexrl.render.gallery"),
-    **dict.fromkeys(["render_gallery", "render_policy"], "hexrl.render.run"),
+    **dict.fromkeys(["load_policy_file", "render_gallery", "render_policy"], "hexrl.render.run"),
 }
 __getattr__, __dir__ = lazy_attributes(__name__, _WHERE)
 __all__ = sorted(_WHERE)

@@ -146,8 +146,9 @@ def encode(frames: np.ndarray, suffix: str, fps: float) -> bytes:
                          f"{list(frames.shape)} {frames.dtype}")  # fmt: skip
     suffix = suffix.lower()
     if suffix == ".gif":
-        # GIF counts in 10 ms ticks; `frame_stride` picks rates whose frames are whole ticks.
-        return iio.imwrite("<bytes>", frames, extension=".gif", duration=1000 / fps, loop=0)
+        # GIF counts in 10 ms ticks and Pillow truncates: 1000 / 33.33 would be 2 ticks, not 3.
+        duration = 10 * max(1, round(100 / fps))
+        return iio.imwrite("<bytes>", frames, extension=".gif", duration=duration, loop=0)
     if suffix != ".mp4":
         raise ValueError(f"suffix must be one of {VIDEO_SUFFIXES}, got {suffix!r}")
     # H.264's yuv420p needs even sides: pad one black row or column rather than rescale.
