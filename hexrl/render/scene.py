@@ -31,8 +31,8 @@ def _visual_spec(robot: Robot) -> mujoco.MjSpec:
             width=256,
             height=256,
         )
-        # texuniform: texrepeat counts per metre, so a checker square is 0.1 m.
-        spec.add_material(name="hexrl_grid", textures=["", "hexrl_grid"], texrepeat=[5, 5],
+        # texuniform: texrepeat counts per metre, so a checker square is 0.2 m.
+        spec.add_material(name="hexrl_grid", textures=["", "hexrl_grid"], texrepeat=[2.5, 2.5],
                           texuniform=True)  # fmt: skip
         floor.material = "hexrl_grid"
     for geom in spec.geoms:  # the robot's grey geoms (MuJoCo's default colour) in orange
@@ -55,7 +55,7 @@ class Scene:
     """Draws a robot's poses: `frame(qpos)` is an `[H, W, 3]` uint8 image.
 
     The camera tracks the torso from behind and to the side, at a distance scaled to the
-    model's size, so the robot stays in the middle of the frame and the floor's squares (0.1 m
+    model's size, so the robot stays in the middle of the frame and the floor's squares (0.2 m
     on the hexapod's floor) show how it moves.
 
     Args:
