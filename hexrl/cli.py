@@ -363,8 +363,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seeds the reset noise (default 0)")
     p.add_argument("--width", type=int, help="frame width in pixels (default 480; tile: 320)")
     p.add_argument("--height", type=int, help="frame height (default 360; tile: 240)")
-    p.add_argument("--fps", type=float, default=30.0, help="the frame rate to approach, at "
-                   "real-time speed (default 30: every 2nd hexapod step, 33.3 frames/s)")  # fmt: skip
+    p.add_argument("--fps", type=float, default=30.0, help="the frame rate to approach at "
+                   "real-time speed (default 30: every 2nd hexapod step, 33.3/s)")  # fmt: skip
     p.add_argument("--robot", help="for a policy.pt that does not record it, e.g. hexapod")
     p.add_argument("--controller", choices=["open_loop", "closed_loop"],
                    help="for a policy.pt that does not record it")  # fmt: skip
