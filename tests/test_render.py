@@ -242,6 +242,19 @@ def test_render_errors_name_the_problem(runs, tmp_path, capsys):
     )  # nothing half-written
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="EGL is the Linux default")
+def test_import_hexrl_picks_egl_without_a_display_and_keeps_a_choice():
+    code = "import os, hexrl; print(os.environ.get('MUJOCO_GL'))"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env.pop("MUJOCO_GL", None)
+    run = [sys.executable, "-c", code]
+    assert subprocess.run(run, env=env, capture_output=True, text=True).stdout.strip() == "egl"
+    kept = subprocess.run(run, env={**env, "MUJOCO_GL": "osmesa"}, capture_output=True, text=True)
+    assert kept.stdout.strip() == "osmesa"
+    shown = subprocess.run(run, env={**env, "DISPLAY": ":0"}, capture_output=True, text=True)
+    assert shown.stdout.strip() == "None"  # with a display, MuJoCo's own default
+
+
 @pytest.mark.skipif(bool(os.environ.get("DISPLAY")), reason="GLFW works where a display exists")
 def test_a_missing_opengl_context_is_a_clear_error():
     code = "import hexrl.render as r; r.Scene('hexapod')"
