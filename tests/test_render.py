@@ -297,11 +297,19 @@ def test_the_gymnasium_env_renders_for_gymnasiums_and_torchrls_recorders(tmp_pat
     assert decode(path).shape == (333, 48, 64, 3)  # a frame a step of the 333
     assert iio.immeta(path, extension=".mp4")["fps"] == pytest.approx(66.67)
     # TorchRL's pixel observations (what its VideoRecorder reads).
-    from torchrl.envs import GymEnv
+    from torchrl.envs import GymEnv, TransformedEnv
+    from torchrl.record import VideoRecorder
+    from torchrl.record.loggers import CSVLogger
 
     env = GymEnv("hexrl/Hexapod-v0", from_pixels=True, pixels_only=False, width=64, height=48)
     pixels = env.rollout(3)["next", "pixels"]
     assert pixels.shape == (3, 48, 64, 3) and pixels.dtype == torch.uint8
+    logger = CSVLogger("gaits", log_dir=str(tmp_path / "csv"), video_format="pt")
+    recorder = VideoRecorder(logger, tag="gait", skip=1)
+    TransformedEnv(env, recorder).rollout(5)
+    recorder.dump()
+    video = torch.load(tmp_path / "csv" / "gaits" / "videos" / "gait_0.pt")
+    assert video.shape == (1, 6, 3, 48, 64)  # the reset and 5 steps, channels first
 
 
 @pytest.mark.slow
