@@ -9,6 +9,7 @@ Gymnasium's Ant), on TorchRL and MuJoCo.
 - `hexrl.Trainer` runs an algorithm with `hexrl.hooks` (TensorBoard, metrics file, progress
   bar, checkpoints, evaluation, early stopping) and resumes it exactly.
 - `hexrl.config` reads YAML run configs; `hexrl.builders` turns them into trainers.
+- `hexrl.render` draws episodes headless as videos (`hexrl render`) and galleries of elites.
 - `hexrl.study` runs the paper's study (search, replications, statistics, figures, report)
   on Ray.
 
@@ -23,7 +24,7 @@ __version__ = "0.1.0"
 
 _WHERE = {
     **{name: f"hexrl.{name}" for name in ("algorithms", "builders", "config", "envs", "hooks")},
-    **{name: f"hexrl.{name}" for name in ("policies", "study", "trainer")},
+    **{name: f"hexrl.{name}" for name in ("policies", "render", "study", "trainer")},
     "AntEnv": "hexrl.envs",
     "HexapodEnv": "hexrl.envs",
     "LocomotionEnv": "hexrl.envs",
@@ -32,7 +33,7 @@ _WHERE = {
 }
 __getattr__, __dir__ = lazy_attributes(__name__, _WHERE)
 __all__ = ["AntEnv", "HexapodEnv", "LocomotionEnv", "Trainer", "algorithms", "envs", "hooks"]
-__all__ += ["make_env", "policies"]
+__all__ += ["make_env", "policies", "render"]
 
 _default_gl()  # before anything imports MuJoCo: its renderer reads MUJOCO_GL once
 _register_gym()

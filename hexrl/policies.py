@@ -71,7 +71,8 @@ class MLPPolicy(nn.Module):
         self.exact = exact
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        h = observation
+        single = observation.dim() == 1  # one observation [O], as an unbatched env gives it
+        h = observation.unsqueeze(0) if single else observation
         last = len(self.layers) - 1
         for k, layer in enumerate(self.layers):
             if self.exact:
@@ -80,7 +81,7 @@ class MLPPolicy(nn.Module):
                 h = nn.functional.linear(h, layer.weight, layer.bias)
             if k < last or self.head == "tanh":
                 h = torch.tanh(h)
-        return h
+        return h.squeeze(0) if single else h
 
     def to_sequential(self) -> nn.Sequential:
         """The same weights in a plain `nn.Sequential` of `Linear` and `Tanh`; it agrees with

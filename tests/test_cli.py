@@ -273,6 +273,8 @@ def test_ppo_trains_evaluates_and_exports_on_a_gymnasium_env(tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0].endswith("2 episodes (gym:Pendulum-v1, seed 0)")
     assert float(out[-1].split()[2]) == pytest.approx(reported, abs=0.1)
+    assert main(["evaluate", str(run_dir)]) == 0  # one episode: an unbatched GymEnv
+    assert "1 episodes (gym:Pendulum-v1, seed 0)" in capsys.readouterr().out
     assert main(["export", str(run_dir), "--format", "state_dict"]) == 0
     saved = torch.load(capsys.readouterr().out.strip(), weights_only=True)
     assert saved["observation"] == "observation" and saved["layers"] == [[3, 8], [8, 1]]

@@ -39,6 +39,7 @@ def test_a_population_row_the_module_and_single_steps_agree_bitwise():
     one_at_a_time = torch.cat([policy(t[i : i + 1]) for i in range(EPISODE_STEPS)])
     assert torch.equal(one_at_a_time, population[3])
     assert torch.equal(mlp(params[3:4], t[None])[0], population[3])
+    assert policy(t[5]).shape == (18,) and torch.equal(policy(t[5]), population[3, 5])  # [O]
 
 
 def test_module_scripts_and_converts_to_a_plain_sequential():
@@ -50,6 +51,7 @@ def test_module_scripts_and_converts_to_a_plain_sequential():
         warnings.simplefilter("ignore", DeprecationWarning)
         scripted = torch.jit.script(policy)
     assert torch.equal(scripted(observation), policy(observation))
+    assert torch.equal(scripted(observation[0]), policy(observation)[0])  # one, unbatched
     sequential = policy.to_sequential()
     assert [type(m) for m in sequential] == [nn.Linear, nn.Tanh] * 3
     torch.testing.assert_close(sequential(observation), policy(observation))

@@ -1,7 +1,8 @@
 """The paper's figures from a study's statistics (`stats.json`), with matplotlib.
 
-Each is a function returning a `matplotlib.figure.Figure` (a notebook shows it as is);
-`save` writes one as PNG and SVG. They need no pyplot and no display.
+Each is a function returning a `matplotlib.figure.Figure` (a notebook shows it once
+`%matplotlib inline` has run); `save` writes one as PNG and SVG. They need no pyplot and no
+display.
 """
 
 from __future__ import annotations
