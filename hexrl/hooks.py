@@ -29,7 +29,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from tqdm.auto import tqdm
+from tqdm import tqdm  # not tqdm.auto: in Jupyter it wants ipywidgets, and warns without
 
 from hexrl._checks import check_choice, check_positive_int
 from hexrl.algorithms.evaluation import evaluate_policy

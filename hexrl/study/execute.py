@@ -304,7 +304,7 @@ class Recorder:
         progress: bool | None,
         started: float,
     ) -> None:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm  # not tqdm.auto (see hexrl.hooks)
 
         self._sessions_path = study_dir / "sessions.json"
         self._sessions = (
