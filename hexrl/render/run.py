@@ -101,7 +101,10 @@ def render_policy(
         from hexrl.builders import load_run
 
         algorithm, config, _ = load_run(source)
-        policy = algorithm.policy(cell)
+        try:
+            policy = algorithm.policy(cell)  # a module of its own
+        finally:
+            algorithm.close()  # its training env's threads and collectors
         best = "best" if cell is None else f"cell {cell}"
         name = f"{config.algorithm.name} {best}, {config.env.controller.replace('_', ' ')}"
     env = _env_for(config, episodes, seed)
@@ -142,14 +145,18 @@ def render_gallery(
     out = check_video_path(out)
     algorithm, config, _ = load_run(run_dir)
     if getattr(algorithm, "archive", None) is None:
+        algorithm.close()
         raise ValueError(
             f"a gallery needs an archive of elites (MAP-Elites); {run_dir} ran "
             f"{config.algorithm.name}"
         )
-    cells = diverse_cells(algorithm.archive, num, seed=seed)
-    env = _env_for(config, num, seed)
+    env = None
     try:
+        cells = diverse_cells(algorithm.archive, num, seed=seed)
+        env = _env_for(config, num, seed)
         frames, rate = gallery_frames(algorithm, cells, env, width=width, height=height, fps=fps)
     finally:
-        env.close()
+        algorithm.close()  # its training env's threads and collectors
+        if env is not None:
+            env.close()
     return write_video(out, frames, rate), cells

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -126,10 +127,8 @@ def check_video_path(path: str | Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ValueError(f"out {str(path)!r}: cannot create its folder ({error})") from error
-    probe = path.parent / f".{path.name}.probe"
     try:
-        probe.touch()
-        probe.unlink()
+        tempfile.TemporaryFile(dir=path.parent).close()  # removed by the system if we die
     except OSError as error:
         raise ValueError(f"out {str(path)!r}: its folder is not writable ({error})") from error
     return path
