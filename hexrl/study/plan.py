@@ -7,6 +7,7 @@ Every run's config goes through `hexrl.config.load_config`, the checks `hexrl tr
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -151,6 +152,15 @@ def whole_steps(frames: int, first: int, each: int) -> int:
     return first + (frames - first) // each * each
 
 
+@functools.lru_cache(maxsize=4096)
+def _probe(base: str, sha256: str, overrides: tuple[str, ...]) -> RunConfig:
+    """`load_config(base, overrides)`, the checks `hexrl train` applies, once per base file
+    content and overrides: a config's replications differ only in their seed, and a budget of
+    the paper's size plans 2,143 runs (98 s of checks here, 46 ms each, before this cache).
+    Callers only read the result."""
+    return load_config(base, list(overrides))
+
+
 def _make_run(
     spec: StudySpec,
     phase: str,
@@ -176,7 +186,10 @@ def _make_run(
         "log.progress=false",
     ]
     base = str(spec.base_config(algorithm))
-    probe = load_config(base, overrides)  # the checks `hexrl train` applies
+    sha256 = file_sha256(base)
+    # The seed (seed_base + k, never negative) changes no check: the seed's replications share one.
+    unseeded = tuple(o for o in overrides if not o.startswith("seed="))
+    probe = _probe(base, sha256, unseeded)
     if probe.env.controller != spec.controller:
         raise ConfigError(
             f"{spec.source}: algorithms.{algorithm}.config {base} runs controller "
@@ -212,7 +225,7 @@ def _make_run(
         total,
         budget.threads_per_run,
         base_config=base,
-        base_sha256=file_sha256(base),
+        base_sha256=sha256,
     )
     return run
 
