@@ -61,8 +61,20 @@ def test_its_parameters_are_checked_once_by_its_config(plugin):
 def test_bad_registrations_and_plugins_are_clear_errors(tmp_path):
     with pytest.raises(TypeError, match=r"must be a subclass of hexrl\.algorithms\.Algorithm"):
         register_algorithm("nothing", object)
-    with pytest.raises(ValueError, match="algorithm name 'ppo' is taken by PPO"):
+    with pytest.raises(ValueError, match=r"algorithm name 'ppo' is taken by PPO \(replace=True"):
         register_algorithm("ppo", get_algorithm("map_elites"))
+
+    class First(get_algorithm("random_search")):
+        pass
+
+    class Edited(First):  # the class again, as a notebook cell run twice defines it
+        pass
+
+    register_algorithm("edited_search", First)
+    with pytest.raises(ValueError, match="'edited_search' is taken by First"):
+        register_algorithm("edited_search", Edited)
+    register_algorithm("edited_search", Edited, replace=True)
+    assert get_algorithm("edited_search") is Edited
 
     class NoConfig(Algorithm):
         pass

@@ -21,12 +21,19 @@ from hexrl.algorithms.base import Algorithm
 _ALGORITHMS: dict[str, type[Algorithm]] = {}
 
 
-def register_algorithm(name: str, cls: type[Algorithm]) -> None:
+def register_algorithm(name: str, cls: type[Algorithm], *, replace: bool = False) -> None:
     """Makes `cls` the algorithm of `algorithm.name: <name>` in run configs.
+
+    Args:
+        name: the name configs give it.
+        cls: the class.
+        replace: take the name from the class that has it (a notebook cell run again after
+            its class was edited); by default a taken name is an error.
 
     Raises:
         TypeError: `cls` is not an `Algorithm` with a dataclass `Config`.
-        ValueError: `name` is taken by another class, or its `Config` has a field `name`.
+        ValueError: `name` is taken by another class (without `replace`), or its `Config` has
+            a field `name`.
     """
     if not (isinstance(cls, type) and issubclass(cls, Algorithm)):
         raise TypeError(f"cls must be a subclass of hexrl.algorithms.Algorithm, got {cls!r}")
@@ -34,8 +41,11 @@ def register_algorithm(name: str, cls: type[Algorithm]) -> None:
         raise TypeError(f"{cls.__name__}.Config must be a dataclass of its parameters")
     if "name" in {f.name for f in dataclasses.fields(cls.Config)}:
         raise ValueError(f"{cls.__name__}.Config may not have a field 'name': it is the section's")
-    if _ALGORITHMS.get(name, cls) is not cls:
-        raise ValueError(f"algorithm name {name!r} is taken by {_ALGORITHMS[name].__name__}")
+    if not replace and _ALGORITHMS.get(name, cls) is not cls:
+        raise ValueError(
+            f"algorithm name {name!r} is taken by {_ALGORITHMS[name].__name__} "
+            "(replace=True takes it over)"
+        )
     _ALGORITHMS[name] = cls
 
 
