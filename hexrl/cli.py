@@ -96,22 +96,15 @@ def train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_run(run_dir: str):
-    """The algorithm of a run's newest checkpoint, its state loaded, its config and path."""
-    from hexrl.builders import load_run
-
-    return load_run(run_dir)
-
-
 def evaluate(args: argparse.Namespace) -> int:
     """Replays a run's best policy (or a cell's) and prints each episode's score and
     descriptor."""
     from torchrl.envs import RewardSum, TransformedEnv
 
     from hexrl.algorithms import evaluate_policy
-    from hexrl.builders import build_env, episode_steps
+    from hexrl.builders import build_env, episode_steps, load_run
 
-    algorithm, config, path = _load_run(args.run_dir)
+    algorithm, config, path = load_run(args.run_dir)
     policy = algorithm.policy(args.cell)
     if config.env.is_gym:
         env = TransformedEnv(
@@ -147,9 +140,10 @@ def export(args: argparse.Namespace) -> int:
     """Writes a run's best policy (or a cell's elite, or the algorithm's picture) as a file that
     loads without hexrl."""
     from hexrl.algorithms.picture import save_figure
+    from hexrl.builders import load_run
     from hexrl.policies import export_policy
 
-    algorithm, config, _ = _load_run(args.run_dir)
+    algorithm, config, _ = load_run(args.run_dir)
     if args.format == "picture":
         figure = algorithm.figure()
         if figure is None:

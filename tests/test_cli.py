@@ -106,9 +106,9 @@ def test_evaluate_replays_the_best_distance(tiny_run, capsys):
 
 
 def test_export_files_load_with_torch_alone(tiny_run, capsys, tmp_path):
-    from hexrl.cli import _load_run
+    from hexrl.builders import load_run
 
-    policy = _load_run(str(tiny_run))[0].policy()
+    policy = load_run(str(tiny_run))[0].policy()
     observation = torch.linspace(0, 0.99, 7)[:, None]
     assert main(["export", str(tiny_run)]) == 0
     scripted = capsys.readouterr().out.strip()
@@ -243,9 +243,9 @@ def test_ppo_runs_and_its_policy_replays_and_exports_like_an_elite(tmp_path, cap
         layers += [torch.nn.Linear(i, o), torch.nn.Tanh()]
     net = torch.nn.Sequential(*layers[:-1])  # the linear head
     net.load_state_dict(saved["state_dict"])
-    from hexrl.cli import _load_run
+    from hexrl.builders import load_run
 
-    policy = _load_run(str(run_dir))[0].policy()
+    policy = load_run(str(run_dir))[0].policy()
     obs = torch.randn(5, 18) * 0.2
     scaled = ((obs.double() - norm["mean"]) / norm["std"]).clamp(-norm["clip"], norm["clip"])
     torch.testing.assert_close(net(scaled.float()), policy(obs))

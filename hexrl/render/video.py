@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 from pathlib import Path
@@ -35,6 +36,7 @@ def frame_stride(control_dt: float, fps: float = 30.0) -> tuple[int, float]:
     return stride, 1 / (stride * control_dt)
 
 
+@functools.cache  # read once, not for each of an episode's frames
 def _font(size: int) -> ImageFont.ImageFont:
     return ImageFont.load_default(size=size)
 
@@ -60,7 +62,6 @@ def episode_frames(
     *,
     fps: float = 30.0,
     title: str | None = None,
-    num_frames: int | None = None,
 ) -> np.ndarray:
     """One recorded episode drawn at real-time speed: `[F, H, W, 3]` uint8.
 
@@ -73,8 +74,9 @@ def episode_frames(
         episode: which of its N episodes.
         fps: the frame rate to approach (see `frame_stride`).
         title: a first caption line, e.g. the policy's name.
-        num_frames: F; default the frames of the whole episode (T // stride + 1); more repeat
-            the last one, so episodes of several lengths tile together.
+
+    Returns:
+        F = T // stride + 1 frames (a recording's episodes all span its T steps).
     """
     if scene.robot.name != recording.robot:
         raise ValueError(
@@ -84,10 +86,8 @@ def episode_frames(
         raise ValueError(f"episode must be in [0, {recording.num_episodes}), got {episode!r}")
     stride, _ = frame_stride(recording.control_dt, fps)
     steps = recording.qpos.shape[1] - 1
-    own = steps // stride + 1
     frames = []
-    for k in range(own if num_frames is None else num_frames):
-        t = min(k, own - 1) * stride
+    for t in range(0, steps + 1, stride):
         lines = [f"t {t * recording.control_dt:4.2f} s   {recording.distance[episode, t]:+.3f} m"]
         image = scene.frame(recording.qpos[episode, t].numpy())
         frames.append(caption(image, [title, *lines] if title else lines))
