@@ -1,18 +1,22 @@
 """`GaussianSampler`: PPO's actor as the collector calls it, without the TensorDict modules.
 
 `ProbabilisticActor` draws an action in five nested TensorDict modules, which on a one-env
-Gymnasium task cost more per step than the physics. This module runs the same network, builds
-the same distribution and takes the same draw with TorchRL's own `sample_and_log_prob`, so the
-actions and log-probabilities are bitwise the actor's (tests/algorithms/test_ppo_speed.py),
-and the loss still sees the `ProbabilisticActor`.
+Gymnasium task cost more per step than the physics. This module runs the same network and
+takes the draw `IndependentNormal(loc, scale)` takes through TorchRL's `sample_and_log_prob`
+(reparameterised: `loc + eps * scale`, then `Normal.log_prob` summed over the action), written
+out because building the two distribution objects every step cost about as much again as the
+network. The actions and log-probabilities are bitwise the actor's
+(tests/algorithms/test_ppo_speed.py), and the loss still sees the `ProbabilisticActor`.
 """
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
-from torchrl.modules import IndependentNormal
-from torchrl.modules.distributions.utils import sample_and_log_prob
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # as `torch.distributions.Normal` has it
 
 
 class GaussianSampler(nn.Module):
@@ -32,4 +36,8 @@ class GaussianSampler(nn.Module):
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc, scale = self.net(observation)
-        return sample_and_log_prob(IndependentNormal(loc, scale), reparameterize=True)
+        # `Normal.rsample`, then `Normal.log_prob` and `Independent`'s sum, op for op.
+        eps = torch.empty(loc.shape, dtype=loc.dtype, device=loc.device).normal_()
+        action = loc + eps * scale
+        log_prob = -((action - loc) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
+        return action, log_prob.sum(-1)

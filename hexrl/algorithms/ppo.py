@@ -1,7 +1,8 @@
 """PPO as the paper ran it (ppo_cpp, a port of Stable-Baselines' PPO2), from TorchRL's pieces.
 
 One `step()` is one PPO iteration: TorchRL's `Collector` gathers `frames_per_batch` frames
-from the env, `GAE` computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs`
+from the env (on a Gymnasium env, `GymCollector`: the same batches from a loop over the env's
+arrays), `GAE` computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs`
 passes over `num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`,
 with Adam and a global gradient-norm clip (hexapod-facts §4). For speed, the envs can start
 out of phase (`staggered_starts`) and the loss can be compiled (`compile`).
@@ -33,9 +34,10 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from hexrl._checks import at_least, check_hidden
+from hexrl._checks import at_least, check_choice, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
 from hexrl.algorithms._compile import compile_losses
+from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
 from hexrl.algorithms._sampler import GaussianSampler
 from hexrl.algorithms.base import Algorithm
 from hexrl.envs.contract import is_task_env
@@ -60,6 +62,9 @@ _LOGGED = {
     "clip_fraction": "clip_fraction",
 }
 """`ClipPPOLoss`'s outputs averaged over an iteration's minibatches, and their `ppo/` names."""
+
+COLLECTORS = ("auto", "Collector", "gymnasium")
+"""`PPOConfig.collector`'s choices."""
 
 
 def _continuous_action_dim(env: EnvBase) -> int:
@@ -123,8 +128,15 @@ class PPOConfig:
     other kernels: runs are reproducible and resume bitwise, but are not bitwise those of
     `compile: false`."""
 
+    collector: str = "auto"
+    """How batches are collected: "Collector" (TorchRL's `Collector`), "gymnasium"
+    (`GymCollector`: a Gymnasium env stepped in one loop over its arrays, the same batches
+    bitwise, in a fraction of the time) or "auto": "gymnasium" where the env is a Gymnasium
+    env that loop can step (`hexrl.make_env("gym:...")`), "Collector" otherwise."""
+
     def __post_init__(self) -> None:
         check_hidden(self.hidden)
+        check_choice("collector", self.collector, COLLECTORS)
         for name in ("frames_per_batch", "num_minibatches", "num_epochs"):
             at_least(name, getattr(self, name), 1, integer=True)
         for name in ("learning_rate", "clip_epsilon", "max_grad_norm", "adam_eps"):
@@ -262,20 +274,8 @@ class PPO(Algorithm):
             # minibatches: those that sampling them one by one gives, gathered in one go.
             batch_size=frames_per_batch,
         )
-        with warnings.catch_warnings():
-            # The collector warns that the env may hold policy transforms; it holds none.
-            warnings.simplefilter("ignore", FutureWarning)
-            self.collector = Collector(
-                self.train_env,
-                # The actor's draw, without its TensorDict modules (the loss keeps those).
-                TensorDictModule(
-                    GaussianSampler(net), ["observation"], ["action", "action_log_prob"]
-                ),
-                frames_per_batch=frames_per_batch,
-                total_frames=-1,
-                auto_register_policy_transforms=False,
-                trust_policy=True,
-            )
+        # The actor's draw, without its TensorDict modules (the loss keeps those).
+        self.collector = _collector(self.train_env, GaussianSampler(net), c)
         self._batches = iter(self.collector)
         self._fresh_episodes = False
         self._init_weights(seed)
@@ -410,7 +410,11 @@ class PPO(Algorithm):
             "optimizer": self.optimizer.state_dict(),
             "transforms": self.train_env.transform.state_dict(),
             "env": self.env.get_state() if is_task_env(self.env) else None,
-            "collector": collector_state(self.collector),
+            "collector": (
+                self.collector.state_dict()
+                if isinstance(self.collector, GymCollector)
+                else collector_state(self.collector)
+            ),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -421,7 +425,10 @@ class PPO(Algorithm):
         self.optimizer.load_state_dict(state["optimizer"])
         self.train_env.transform.load_state_dict(state["transforms"])
         if state["env"] is None:
-            load_collector_state(self.collector, state["collector"], carrier=False)
+            if isinstance(self.collector, GymCollector):
+                self.collector.load_state_dict(state["collector"])
+            else:
+                load_collector_state(self.collector, state["collector"], carrier=False)
             self.collector.reset()
             self._fresh_episodes = True
             return
@@ -456,6 +463,29 @@ def _upgrade(state: dict[str, Any], batch: list[int]) -> dict[str, Any]:
         "carrier_batch": batch,
     }
     return state
+
+
+def _collector(env: EnvBase, sampler: GaussianSampler, c: PPOConfig) -> Any:
+    """`c.collector`'s collector of `c.frames_per_batch` frames from `env` with `sampler`."""
+    choice = c.collector
+    if choice == "auto":
+        choice = "Collector" if isinstance(gym_pipeline(env), str) else "gymnasium"
+    if choice == "gymnasium":
+        try:
+            return GymCollector(env, sampler, c.frames_per_batch)
+        except ValueError as error:
+            raise ValueError(f"collector='gymnasium': {error}; use collector='Collector'") from None
+    with warnings.catch_warnings():
+        # The collector warns that the env may hold policy transforms; it holds none.
+        warnings.simplefilter("ignore", FutureWarning)
+        return Collector(
+            env,
+            TensorDictModule(sampler, ["observation"], ["action", "action_log_prob"]),
+            frames_per_batch=c.frames_per_batch,
+            total_frames=-1,
+            auto_register_policy_transforms=False,
+            trust_policy=True,
+        )
 
 
 def _transforms(env: EnvBase, c: PPOConfig, observation_dim: int) -> list:

@@ -48,10 +48,14 @@ class RunningMeanStd(nn.Module):
         """Adds `[B, *shape]` samples (Chan et al.'s parallel update of mean and variance)."""
         batch = batch.to(torch.float64)
         n = batch.shape[0]
-        mean, var = batch.mean(0), batch.var(0, correction=0)
-        delta = mean - self.mean
         total = self.count + n
-        m2 = self.var * self.count + var * n + delta.square() * self.count * n / total
+        if n == 1:  # a sample's own mean is itself and its variance 0 (and x + 0 is x)
+            delta = batch[0] - self.mean
+            m2 = self.var * self.count + delta.square() * self.count * n / total
+        else:
+            delta = batch.mean(0) - self.mean
+            var = batch.var(0, correction=0)
+            m2 = self.var * self.count + var * n + delta.square() * self.count * n / total
         self.mean += delta * n / total
         self.var.copy_(m2 / total)
         self.count.copy_(total)
@@ -102,12 +106,16 @@ class NormalizeObservation(_Freezable):
         self.clip = float(clip)
         self.stats = RunningMeanStd(shape)
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        key = self.in_keys[0]
-        obs = next_tensordict.get(key)
+    def observe(self, obs: torch.Tensor) -> torch.Tensor:
+        """A step's `[*batch, *shape]` observations, normalised after they update the
+        statistics (unless frozen)."""
         if not self.frozen:
             self.stats.update(obs.reshape(-1, *self.stats.mean.shape))
-        next_tensordict.set(key, self.stats.normalize(obs, self.clip))
+        return self.stats.normalize(obs, self.clip)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        key = self.in_keys[0]
+        next_tensordict.set(key, self.observe(next_tensordict.get(key)))
         return next_tensordict
 
     def _reset(
@@ -142,23 +150,31 @@ class ScaleReward(_Freezable):
         self.stats = RunningMeanStd(())
         self.register_buffer("returns", torch.zeros(num_envs, dtype=torch.float64))
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        reward = next_tensordict.get("reward")  # [N, 1]
+    def scale(self, reward: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+        """A step's `[N, 1]` rewards, scaled after their returns update the statistics
+        (unless frozen); the returns of the envs whose episode is `done` `[N, 1]` restart."""
         if not self.frozen:
             self.returns.mul_(self.gamma).add_(reward.reshape(-1).to(torch.float64))
             self.stats.update(self.returns)
         scale = (self.stats.var + _EPS).sqrt()
         scaled = (reward.to(torch.float64) / scale).clamp(-self.clip, self.clip)
-        next_tensordict.set("reward", scaled.to(reward.dtype))
-        self.returns.masked_fill_(next_tensordict.get("done").reshape(-1), 0.0)
+        self.returns.masked_fill_(done.reshape(-1), 0.0)
+        return scaled.to(reward.dtype)
+
+    def reset_returns(self, mask: torch.Tensor | None) -> None:
+        """Restarts the returns of the envs `mask` `[N]` selects (None: all)."""
+        if mask is None:
+            self.returns.zero_()
+        else:
+            self.returns.masked_fill_(mask.reshape(-1), 0.0)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        scaled = self.scale(next_tensordict.get("reward"), next_tensordict.get("done"))
+        next_tensordict.set("reward", scaled)
         return next_tensordict
 
     def _reset(
         self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
     ) -> TensorDictBase:
-        mask = tensordict.get("_reset", None) if tensordict is not None else None
-        if mask is None:
-            self.returns.zero_()
-        else:
-            self.returns.masked_fill_(mask.reshape(-1), 0.0)
+        self.reset_returns(tensordict.get("_reset", None) if tensordict is not None else None)
         return tensordict_reset

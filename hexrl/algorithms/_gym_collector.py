@@ -1,0 +1,239 @@
+"""`GymCollector`: PPO's batches from a Gymnasium env, stepped in one loop over its arrays.
+
+Written by hand because TorchRL's per-step stack is most of the cost on a Gymnasium MuJoCo
+task: through `Collector`, `GymEnv` and the transforms one HalfCheetah-v5 step cost about
+1.05 ms on this project's 2-core machine, of which Gymnasium's own step was under 0.1 ms.
+The loop here calls the Gymnasium env, the actor's sampler and the transforms' tensor
+functions (`ClipTransform._inv_apply_transform`, `DoubleToFloat._apply_transform`,
+`NormalizeObservation.observe`, `ScaleReward.scale`) directly, in the order the
+`TransformedEnv` applies them, and hands back the TensorDict the `Collector` would have: the
+same keys PPO reads, bitwise (tests/algorithms/test_gym_collector.py).
+
+It takes the pipeline `PPO` builds on a Gymnasium env and nothing else; `gym_pipeline` says
+why any other env is not one (PPO then uses TorchRL's `Collector`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
+from torchrl.envs.transforms import ClipTransform, Compose, DoubleToFloat, RewardSum
+
+from hexrl.envs.normalization import NormalizeObservation, ScaleReward
+
+_ORDER = (DoubleToFloat, RewardSum, NormalizeObservation, ScaleReward)
+"""The forward transforms the loop applies, in the only order it applies them (the order
+`hexrl.builders` and `PPO` stack them). `ClipTransform` acts on actions only, anywhere."""
+
+
+@dataclass
+class _Pipeline:
+    """A `TransformedEnv` over a Gymnasium env, taken apart."""
+
+    gym: Any
+    """The Gymnasium env or vector env that `GymWrapper` wraps."""
+    batch_shape: tuple[int, ...]
+    """`()` for one env, `(N,)` for a vector env."""
+    transforms: list[Any]
+    """The forward transforms, in `_ORDER`."""
+    clip: ClipTransform | None
+
+
+def _flat(transform: Any) -> list[Any]:
+    return (
+        [t for c in transform for t in _flat(c)] if isinstance(transform, Compose) else [transform]
+    )
+
+
+def gym_pipeline(env: EnvBase) -> _Pipeline | str:
+    """`env` taken apart for `GymCollector`, or why it can't be: a `GymWrapper` (`GymEnv`) of
+    a Gymnasium env (a vector env with auto-reset off, as `hexrl.make_env` builds it) with
+    one `"observation"` array, on the CPU, inside `TransformedEnv`s of the transforms in
+    `_ORDER` (each at most once) and `ClipTransform` on the action."""
+    import gymnasium
+
+    transforms: list[Any] = []
+    while isinstance(env, TransformedEnv):
+        transforms = _flat(env.transform) + transforms
+        env = env.base_env
+    if not isinstance(env, GymWrapper):
+        return f"the env is a {type(env).__name__}, not TorchRL's GymWrapper/GymEnv"
+    gym = env._env
+    if env.device not in (None, torch.device("cpu")):
+        return f"the env is on {env.device}, not the CPU"
+    if env.batch_size:
+        if getattr(gym, "autoreset_mode", None) != gymnasium.vector.AutoresetMode.DISABLED:
+            return "its vector env resets by itself (hexrl.make_env turns auto-reset off)"
+    elif not isinstance(gym, gymnasium.Env):
+        return f"it wraps a {type(gym).__name__}, not a Gymnasium env"
+    if env.wrapper_frame_skip != 1:
+        return f"the GymEnv repeats each action (frame_skip={env.wrapper_frame_skip})"
+    if env.info_dict_reader:
+        return "the GymEnv reads Gymnasium's info into the data"
+    if list(env.observation_spec.keys()) != ["observation"] or env.action_keys != ["action"]:
+        return "its observation is not one array (a Box space)"
+    forward, clip = [], None
+    for t in transforms:
+        if isinstance(t, ClipTransform) and t.in_keys == [] and t.in_keys_inv == ["action"]:
+            clip = t
+        elif _applies(t):
+            forward.append(t)
+        else:
+            return f"it has a {type(t).__name__} transform, which GymCollector does not apply"
+    ranks = [next(i for i, kind in enumerate(_ORDER) if isinstance(t, kind)) for t in forward]
+    if ranks != sorted(set(ranks)):
+        return "its transforms are not in the order " + ", ".join(k.__name__ for k in _ORDER)
+    return _Pipeline(gym, tuple(env.batch_size), forward, clip)
+
+
+def _applies(t: Any) -> bool:
+    """Whether the loop applies `t` as the `TransformedEnv` does (on these keys only)."""
+    if isinstance(t, DoubleToFloat):
+        return t.in_keys_inv == [] and t.in_keys in ([], ["observation"])
+    if isinstance(t, RewardSum):
+        return t.in_keys == ["reward"] and t.out_keys == ["episode_reward"]
+    return isinstance(t, NormalizeObservation | ScaleReward)
+
+
+class GymCollector:
+    """Yields `[*B, T]` TensorDicts of `frames_per_batch` frames, as TorchRL's `Collector` on
+    the same env and policy would: `observation`, `action`, `action_log_prob`, and under
+    `"next"` the `observation`, `reward`, `done`, `terminated`, `truncated` and
+    `episode_reward` (if `RewardSum` is there), after the env's transforms. Envs whose
+    episode ended are reset before the next step, as `Collector` does.
+
+    Args:
+        env: the `TransformedEnv` PPO collects from (`gym_pipeline` must accept it).
+        policy: `[*B, O]` observations to `[*B, A]` actions and `[*B]` log-probabilities
+            (PPO's `GaussianSampler`), called under `no_grad`.
+        frames_per_batch: a multiple of N.
+
+    Raises:
+        ValueError: an env `gym_pipeline` does not accept, naming why.
+    """
+
+    def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
+        pipeline = gym_pipeline(env)
+        if isinstance(pipeline, str):
+            raise ValueError(f"GymCollector can't step this env: {pipeline}")
+        self.env, self.policy = env, policy
+        self._gym, self._clip = pipeline.gym, pipeline.clip
+        self._transforms = pipeline.transforms
+        self._batch = pipeline.batch_shape
+        base = _innermost(env)
+        self._obs_dtype = base.observation_spec["observation"].dtype
+        self._reward_dtype = base.reward_spec.dtype
+        self._done_shape = tuple(base.full_done_spec["done"].shape)
+        self.steps = frames_per_batch // max(1, int(torch.Size(self._batch).numel()))
+        self.frames = 0
+        self.iterations = 0
+        self.reset()
+
+    def __iter__(self) -> GymCollector:
+        return self
+
+    def __next__(self) -> TensorDict:
+        with torch.no_grad():
+            data = self._collect()
+        self.frames += data.numel()
+        self.iterations += 1
+        return data
+
+    def reset(self) -> None:
+        """Resets every env (Gymnasium's `reset()`, unseeded: the env's seed is `set_seed`'s)
+        and the transforms' per-episode state."""
+        obs, _ = self._gym.reset()
+        self._observation = self._reset_observation(obs, None)
+        self._episode_reward = torch.zeros(self._done_shape, dtype=self._reward_dtype)
+
+    def update_policy_weights_(self) -> None:
+        """Nothing to do: the loop calls the policy module itself, not a copy."""
+
+    def shutdown(self, close_env: bool = False) -> None:
+        if close_env:
+            self.env.close()
+
+    def state_dict(self) -> dict[str, int]:
+        """The counters; the Gymnasium envs' state can't be saved, so neither can the current
+        episodes'."""
+        return {"frames": self.frames, "iter": self.iterations}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.frames, self.iterations = state["frames"], state["iter"]
+
+    def _reset_observation(self, obs: Any, mask: torch.Tensor | None) -> torch.Tensor:
+        """The transformed observations of a reset (`mask` `[*B, 1]`: which envs; None: all),
+        as the transforms' `_reset` give them: normalised, not counted in the statistics."""
+        x = torch.as_tensor(obs, dtype=self._obs_dtype)
+        for t in self._transforms:
+            if isinstance(t, DoubleToFloat) and t.in_keys:
+                x = t._apply_transform(x)
+            elif isinstance(t, NormalizeObservation):
+                x = t.stats.normalize(x, t.clip)
+            elif isinstance(t, ScaleReward):
+                t.reset_returns(None if mask is None else mask.reshape(-1))
+        return x
+
+    def _collect(self) -> TensorDict:
+        keys = ("observation", "action", "action_log_prob", "next_observation", "reward")
+        keys += ("terminated", "truncated", "done", "episode_reward")
+        out: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+        obs, episode_reward = self._observation, self._episode_reward
+        for _ in range(self.steps):
+            action, log_prob = self.policy(obs)
+            sent = action if self._clip is None else self._clip._inv_apply_transform(action)
+            raw_obs, raw_reward, terminated, truncated, _ = self._gym.step(sent.numpy())
+            next_obs = torch.as_tensor(raw_obs, dtype=self._obs_dtype)
+            reward = torch.as_tensor(raw_reward, dtype=self._reward_dtype).reshape(self._done_shape)
+            terminated = torch.as_tensor(terminated).reshape(self._done_shape)
+            truncated = torch.as_tensor(truncated).reshape(self._done_shape)
+            done = terminated | truncated
+            for t in self._transforms:
+                if isinstance(t, DoubleToFloat):
+                    next_obs = t._apply_transform(next_obs) if t.in_keys else next_obs
+                elif isinstance(t, RewardSum):
+                    episode_reward = episode_reward + reward
+                elif isinstance(t, NormalizeObservation):
+                    next_obs = t.observe(next_obs)
+                else:
+                    reward = t.scale(reward, done)
+            values = (obs, action, log_prob, next_obs, reward, terminated, truncated, done)
+            for key, value in zip(keys, (*values, episode_reward), strict=True):
+                out[key].append(value)
+            obs = next_obs
+            if done.any():
+                obs, episode_reward = self._reset_done(done, obs, episode_reward)
+        self._observation, self._episode_reward = obs, episode_reward
+        dim = len(self._batch)
+        batch = [*self._batch, self.steps]
+        stacked = {key: torch.stack(values, dim) for key, values in out.items()}
+        nxt = {key: stacked.pop(key) for key in ("reward", "terminated", "truncated", "done")}
+        nxt["observation"] = stacked.pop("next_observation")
+        episode = stacked.pop("episode_reward")
+        if any(isinstance(t, RewardSum) for t in self._transforms):
+            nxt["episode_reward"] = episode
+        return TensorDict({**stacked, "next": TensorDict(nxt, batch)}, batch)
+
+    def _reset_done(
+        self, done: torch.Tensor, obs: torch.Tensor, episode_reward: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The next step's observations and episode returns once the ended envs are reset."""
+        if not self._batch:  # one env: reset it whole, as GymEnv does
+            raw, _ = self._gym.reset()
+            return self._reset_observation(raw, None), torch.zeros_like(episode_reward)
+        mask = done.reshape(-1)
+        raw, _ = self._gym.reset(options={"reset_mask": mask.numpy()})
+        fresh = self._reset_observation(raw, done)
+        obs = torch.where(mask.unsqueeze(-1), fresh, obs)
+        return obs, torch.where(done, 0.0, episode_reward)
+
+
+def _innermost(env: EnvBase) -> EnvBase:
+    while isinstance(env, TransformedEnv):
+        env = env.base_env
+    return env
