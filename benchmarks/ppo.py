@@ -9,14 +9,17 @@ and on HalfCheetah-v5 against Stable-Baselines3, each measured in one process.
         as `hexrl train` runs the config (512 staggered envs x 64 steps, compiled loss), and
         the same with the levers turned back one by one (their shares): 256 envs x 128 steps,
         then the eager loss, then 64 envs x 512 steps in step (the config before);
-    (c) baseline: the config's PPO on TorchRL's `GymEnv("hexrl/Hexapod-v0")`, one env, the way
-        a Gymnasium env usually enters TorchRL.
+    (c) baseline: the config's PPO on TorchRL's `GymEnv("hexrl/Hexapod-v0")`, one env, through
+        TorchRL's `Collector` (`collector: Collector`), the way a Gymnasium env usually enters
+        TorchRL; and, for comparison, the same through hexrl's `GymCollector` (`auto`).
     Targets on a 2-core machine: b/a >= 0.5 and b/c >= 5.
 (2) HalfCheetah-v5 with 1 and 8 envs, 2,048 steps per env and batch, 10 epochs of 32
-    minibatches, [64, 64] tanh nets (configs/ppo/gym_mujoco.yaml): hexrl (as configured, and with
-    `compile: true`) against Stable-Baselines3's PPO with the same settings and `VecNormalize`
-    (hexrl normalises observations and rewards as PPO2 does). SB3 is a benchmark-only extra:
-    `pip install -e ".[bench]"`; without it (2) is skipped. Target: hexrl >= SB3 in both.
+    minibatches, [64, 64] tanh nets (configs/ppo/gym_mujoco.yaml): hexrl as configured (eager
+    loss, `GymCollector`), with `compile: true`, and with TorchRL's `Collector` (the collection
+    before `GymCollector`), against Stable-Baselines3's PPO with the same settings and
+    `VecNormalize` (hexrl normalises observations and rewards as PPO2 does). SB3 is a
+    benchmark-only extra: `pip install -e ".[bench]"`; without it (2) is skipped. Target:
+    hexrl >= SB3 in both.
 
 Rounds run every contender in turn, so that a slow spell of the shared machine hits a round
 alike; each ratio pairs runs of one round, and the tables show medians. torch runs on one
@@ -87,16 +90,19 @@ def hexapod(rounds: int, baseline_rounds: int) -> None:
     ppo = ppos[next(iter(LEVERS))]
     kwargs = {k: v for k, v in vars(config.algorithm).items() if k != "name"}
     kwargs["staggered_starts"] = False  # one env: nothing to stagger
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        gym = PPO(GymEnv("hexrl/Hexapod-v0", controller="closed_loop"), **kwargs)
-    gym.set_seed(config.seed)
+    gyms = {}
+    for collector in ("Collector", "auto"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = GymEnv("hexrl/Hexapod-v0", controller="closed_loop")
+            gyms[collector] = PPO(env, **{**kwargs, "collector": collector})
+        gyms[collector].set_seed(config.seed)
     batch = config.algorithm.frames_per_batch
     for p in ppos.values():
         p.set_seed(config.seed)
         p.step()  # warm-up: the first iteration compiles and fills caches
     zeros = torch.zeros(ppo.env.batch_size[0], 18, dtype=torch.float64)
-    rows = {"a": [], "c": [], **{name: [] for name in ppos}}
+    rows = {"a": [], "c": [], "c'": [], **{name: [] for name in ppos}}
     parts = {name: ([], []) for name in ppos}
     for r in range(rounds):
         target = recorded_targets(ppo)
@@ -109,7 +115,8 @@ def hexapod(rounds: int, baseline_rounds: int) -> None:
             parts[name][0].append(metrics["time/collect_seconds"])
             parts[name][1].append(metrics["time/update_seconds"])
         if r < baseline_rounds:
-            rows["c"].append(batch / timed(gym.step))
+            rows["c"].append(batch / timed(gyms["Collector"].step))
+            rows["c'"].append(batch / timed(gyms["auto"].step))
         print(f"round {r}: " + ", ".join(f"{v[-1]:,.0f}" for v in rows.values() if v), flush=True)
 
     def over_a(name):
@@ -134,6 +141,8 @@ def hexapod(rounds: int, baseline_rounds: int) -> None:
         c = statistics.median(rows["c"])
         b_over_c = statistics.median(b / c for b, c in zip(rows[first], rows["c"], strict=False))
         print(f"| (c) the config's PPO on GymEnv('hexrl/Hexapod-v0'), 1 env | {c:,.0f} | | | |")
+        lean = statistics.median(rows["c'"])
+        print(f"| (c') the same through GymCollector | {lean:,.0f} | | | |")
         print(f"b/a = {over_a(first):.3f} (target >= 0.5)   b/c = {b_over_c:.1f} (target >= 5)")
 
 
@@ -162,19 +171,25 @@ def sb3_ppo(num_envs: int, seed: int = 0):
     )
 
 
+HEXRL = {
+    "": [],
+    ", compiled": ["algorithm.compile=true"],
+    ", TorchRL's Collector": ["algorithm.collector=Collector"],
+}
+"""hexrl's HalfCheetah contenders: the config (eager loss, `GymCollector`), and each lever back."""
+
+
 def cheetah(rounds: int, use_sb3: bool) -> None:
     contenders = {}
     for n in (1, 8):
         batch = 2048 * n
-        for compiled in (False, True):
-            overrides = [f"env.num_envs={n}", f"algorithm.frames_per_batch={batch}"]
-            config = load_config(
-                CONFIGS / "gym_mujoco.yaml", [*overrides, f"algorithm.compile={compiled}"]
-            )
-            ppo = build_algorithm(config)
+        label = f"{n} env{'s' * (n > 1)}"
+        for suffix, more in HEXRL.items():
+            overrides = [f"env.num_envs={n}", f"algorithm.frames_per_batch={batch}", *more]
+            ppo = build_algorithm(load_config(CONFIGS / "gym_mujoco.yaml", overrides))
             ppo.set_seed(0)
             ppo.step()  # warm-up
-            contenders[f"hexrl, {n} env{'s' * (n > 1)}{', compiled' * compiled}"] = (n, ppo.step)
+            contenders[f"hexrl, {label}{suffix}"] = (n, ppo.step)
         if use_sb3:
             model = sb3_ppo(n)
             model.learn(batch)  # warm-up
@@ -182,24 +197,26 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
             def learn(model=model, batch=batch):
                 model.learn(batch, reset_num_timesteps=False)
 
-            contenders[f"SB3, {n} env{'s' * (n > 1)}"] = (n, learn)
+            contenders[f"SB3, {label}"] = (n, learn)
     rates = {name: [] for name in contenders}
     for r in range(rounds):
         for name, (n, step) in contenders.items():
             rates[name].append(2048 * n / timed(step))
         print(f"round {r}: " + ", ".join(f"{v[-1]:,.0f}" for v in rates.values()), flush=True)
     print(f"\n(2) HalfCheetah-v5, 2,048 steps per env and batch, {rounds} rounds")
-    print("| what | frames/s |")
-    print("|---|---:|")
+    print("| what | frames/s | / SB3 |")
+    print("|---|---:|---:|")
     for name, values in rates.items():
-        print(f"| {name} | {statistics.median(values):,.0f} |")
+        label = name.split(", ")[1]
+        sb3 = rates.get(f"SB3, {label}")
+        ratio = (
+            f"{statistics.median(a / b for a, b in zip(values, sb3, strict=True)):.2f}"
+            if sb3 and not name.startswith("SB3")
+            else ""
+        )
+        print(f"| {name} | {statistics.median(values):,.0f} | {ratio} |")
     if use_sb3:
-        for label in ("1 env", "8 envs"):
-            ours = max(
-                statistics.median(rates[k]) for k in rates if k.startswith(f"hexrl, {label}")
-            )
-            theirs = statistics.median(rates[f"SB3, {label}"])
-            print(f"{label}: hexrl / SB3 = {ours / theirs:.2f} (target >= 1)")
+        print("target: hexrl / SB3 >= 1 with 1 and with 8 envs (ratios paired within a round)")
 
 
 def main() -> None:
