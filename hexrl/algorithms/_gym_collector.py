@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torch import nn
@@ -123,6 +124,7 @@ class GymCollector:
             raise ValueError(f"GymCollector can't step this env: {pipeline}")
         self.env, self.policy = env, policy
         self._gym, self._clip = pipeline.gym, pipeline.clip
+        self._envs = _sync_envs(pipeline.gym)
         self._transforms = pipeline.transforms
         self._batch = pipeline.batch_shape
         base = _innermost(env)
@@ -187,7 +189,7 @@ class GymCollector:
         for _ in range(self.steps):
             action, log_prob = self.policy(obs)
             sent = action if self._clip is None else self._clip._inv_apply_transform(action)
-            raw_obs, raw_reward, terminated, truncated, _ = self._gym.step(sent.numpy())
+            raw_obs, raw_reward, terminated, truncated = self._step(sent.numpy())
             next_obs = torch.as_tensor(raw_obs, dtype=self._obs_dtype)
             reward = torch.as_tensor(raw_reward, dtype=self._reward_dtype).reshape(self._done_shape)
             terminated = torch.as_tensor(terminated).reshape(self._done_shape)
@@ -219,6 +221,16 @@ class GymCollector:
             nxt["episode_reward"] = episode
         return TensorDict({**stacked, "next": TensorDict(nxt, batch)}, batch)
 
+    def _step(self, action: np.ndarray) -> tuple[Any, Any, Any, Any]:
+        """Gymnasium's step of every env: observations, rewards, terminated, truncated."""
+        if self._envs is None:
+            return self._gym.step(action)[:4]
+        # A `SyncVectorEnv`'s envs one by one, as its `step` calls them (and as SB3's
+        # DummyVecEnv does), leaving out the merge of every env's info dict into arrays,
+        # which nothing here reads: 8 HalfCheetahs step in 0.32 ms instead of 0.39 ms.
+        steps = [env.step(a) for env, a in zip(self._envs, action, strict=True)]
+        return tuple(np.stack([s[k] for s in steps]) for k in range(4))
+
     def _reset_done(
         self, done: torch.Tensor, obs: torch.Tensor, episode_reward: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -227,10 +239,21 @@ class GymCollector:
             raw, _ = self._gym.reset()
             return self._reset_observation(raw, None), torch.zeros_like(episode_reward)
         mask = done.reshape(-1)
-        raw, _ = self._gym.reset(options={"reset_mask": mask.numpy()})
-        fresh = self._reset_observation(raw, done)
-        obs = torch.where(mask.unsqueeze(-1), fresh, obs)
+        index = mask.nonzero()[:, 0]
+        if self._envs is None:
+            raw, _ = self._gym.reset(options={"reset_mask": mask.numpy()})
+            raw = raw[index.numpy()]
+        else:  # each ended env, as `SyncVectorEnv.reset(options={"reset_mask": ...})` does
+            raw = np.stack([self._envs[i].reset(seed=None, options={})[0] for i in index.tolist()])
+        obs = obs.index_put((index,), self._reset_observation(raw, done))
         return obs, torch.where(done, 0.0, episode_reward)
+
+
+def _sync_envs(gym: Any) -> list | None:
+    """A `SyncVectorEnv`'s envs, which `GymCollector` steps itself; None for any other env."""
+    import gymnasium
+
+    return list(gym.envs) if isinstance(gym, gymnasium.vector.SyncVectorEnv) else None
 
 
 def _innermost(env: EnvBase) -> EnvBase:

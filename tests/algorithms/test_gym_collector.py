@@ -6,7 +6,15 @@ from __future__ import annotations
 import gymnasium
 import pytest
 import torch
-from torchrl.envs import GymEnv, GymWrapper, StepCounter, TransformedEnv
+from torchrl.envs import (
+    ClipTransform,
+    Compose,
+    DoubleToFloat,
+    GymEnv,
+    GymWrapper,
+    StepCounter,
+    TransformedEnv,
+)
 
 import hexrl
 from hexrl.algorithms import PPO
@@ -18,19 +26,32 @@ from hexrl.envs.normalization import RunningMeanStd
 SETTINGS = {"hidden": [8], "num_minibatches": 4, "num_epochs": 2}
 
 
-def _ppo(collector: str, num_envs: int, steps: int = 128) -> PPO:
+def _ppo(collector: str, num_envs: int, steps: int = 128, vector: str = "sync") -> PPO:
     # Hopper falls within tens of steps under a fresh policy: batches hold many episode ends.
-    env = build_env(EnvConfig(name="gym:Hopper-v5", num_envs=num_envs))
+    if vector == "sync":  # one env, or hexrl's SyncVectorEnv (whose envs GymCollector steps)
+        env = build_env(EnvConfig(name="gym:Hopper-v5", num_envs=num_envs))
+    else:  # another vector env, which GymCollector steps through its own `step`
+        gym = gymnasium.make_vec(
+            "Hopper-v5",
+            num_envs,
+            vectorization_mode=vector,
+            vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.DISABLED},
+        )
+        clip = ClipTransform(in_keys_inv=["action"], low=-1.0, high=1.0)
+        env = TransformedEnv(GymWrapper(gym), Compose(DoubleToFloat(), clip))
     ppo = PPO(env, frames_per_batch=steps * num_envs, collector=collector, **SETTINGS)
     ppo.set_seed(0)
     return ppo
 
 
-@pytest.mark.parametrize("num_envs", [1, 3])
-def test_the_batches_and_the_training_are_the_collectors_bitwise(num_envs):
-    torchrl_ppo, ours = _ppo("Collector", num_envs), _ppo("gymnasium", num_envs)
+@pytest.mark.parametrize(("num_envs", "vector"), [(1, "sync"), (3, "sync"), (2, "async")])
+def test_the_batches_and_the_training_are_the_collectors_bitwise(num_envs, vector):
+    torchrl_ppo = _ppo("Collector", num_envs, vector=vector)
+    ours = _ppo("gymnasium", num_envs, vector=vector)
     assert isinstance(ours.collector, GymCollector)
     assert not isinstance(torchrl_ppo.collector, GymCollector)
+    # A SyncVectorEnv's envs are stepped one by one, any other vector env through its `step`.
+    assert (ours.collector._envs is not None) == (num_envs > 1 and vector == "sync")
     batches = {}
     for ppo in (torchrl_ppo, ours):
         torch.manual_seed(0)  # the same draws for both (the trainer seeds torch so)
@@ -57,6 +78,8 @@ def test_the_batches_and_the_training_are_the_collectors_bitwise(num_envs):
     assert got.keys() == expected.keys()
     for name, value in expected.items():
         assert torch.equal(got[name], value), name
+    for ppo in (torchrl_ppo, ours):
+        ppo.env.close()
 
 
 def test_auto_picks_the_loop_for_gymnasium_envs_and_torchrls_collector_otherwise(make_hexapod):
