@@ -14,12 +14,12 @@ and on HalfCheetah-v5 against Stable-Baselines3, each measured in one process.
         TorchRL; and, for comparison, the same through hexrl's `GymCollector` (`auto`).
     Targets on a 2-core machine: b/a >= 0.5 and b/c >= 5.
 (2) HalfCheetah-v5 with 1 and 8 envs, 2,048 steps per env and batch, 10 epochs of 32
-    minibatches, [64, 64] tanh nets (configs/ppo/gym_mujoco.yaml): hexrl as configured (eager
-    loss, `GymCollector`), with `compile: true`, and with TorchRL's `Collector` (the collection
-    before `GymCollector`), against Stable-Baselines3's PPO with the same settings and
-    `VecNormalize` (hexrl normalises observations and rewards as PPO2 does). SB3 is a
-    benchmark-only extra: `pip install -e ".[bench]"`; without it (2) is skipped. Target:
-    hexrl >= SB3 in both.
+    minibatches, [64, 64] tanh nets (configs/ppo/gym_mujoco.yaml): hexrl as configured (compiled
+    loss, `GymCollector`), with the eager loss, and with the eager loss through TorchRL's
+    `Collector` (the collection before `GymCollector`), against Stable-Baselines3's PPO with
+    the same settings and `VecNormalize` (hexrl normalises observations and rewards as PPO2
+    does). SB3 is a benchmark-only extra: `pip install -e ".[bench]"`; without it (2) is
+    skipped. Target: hexrl >= SB3 in both.
 
 Rounds run every contender in turn, so that a slow spell of the shared machine hits a round
 alike; each ratio pairs runs of one round, and the tables show medians. torch runs on one
@@ -172,11 +172,15 @@ def sb3_ppo(num_envs: int, seed: int = 0):
 
 
 HEXRL = {
-    "": [],
-    ", compiled": ["algorithm.compile=true"],
-    ", TorchRL's Collector": ["algorithm.collector=Collector"],
+    " (the config)": [],
+    ", eager loss": ["algorithm.compile=false"],
+    ", eager loss, TorchRL's Collector": [
+        "algorithm.compile=false",
+        "algorithm.collector=Collector",
+    ],
 }
-"""hexrl's HalfCheetah contenders: the config (eager loss, `GymCollector`), and each lever back."""
+"""hexrl's HalfCheetah contenders: the config (compiled loss, `GymCollector`), and each lever
+turned back in turn."""
 
 
 def cheetah(rounds: int, use_sb3: bool) -> None:
@@ -188,7 +192,8 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
             overrides = [f"env.num_envs={n}", f"algorithm.frames_per_batch={batch}", *more]
             ppo = build_algorithm(load_config(CONFIGS / "gym_mujoco.yaml", overrides))
             ppo.set_seed(0)
-            ppo.step()  # warm-up
+            for _ in range(2):  # warm-up: the compiled loss compiles in the first two steps
+                ppo.step()
             contenders[f"hexrl, {label}{suffix}"] = (n, ppo.step)
         if use_sb3:
             model = sb3_ppo(n)
@@ -207,8 +212,8 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
     print("| what | frames/s | / SB3 |")
     print("|---|---:|---:|")
     for name, values in rates.items():
-        label = name.split(", ")[1]
-        sb3 = rates.get(f"SB3, {label}")
+        n = contenders[name][0]
+        sb3 = rates.get(f"SB3, {n} env{'s' * (n > 1)}")
         ratio = (
             f"{statistics.median(a / b for a, b in zip(values, sb3, strict=True)):.2f}"
             if sb3 and not name.startswith("SB3")
