@@ -81,6 +81,8 @@ def gym_pipeline(env: EnvBase) -> _Pipeline | str:
     forward, clip = [], None
     for t in transforms:
         if isinstance(t, ClipTransform) and t.in_keys == [] and t.in_keys_inv == ["action"]:
+            if clip is not None:
+                return "it clips the action twice"
             clip = t
         elif _applies(t):
             forward.append(t)

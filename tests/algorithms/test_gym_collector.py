@@ -119,6 +119,16 @@ def test_auto_picks_the_loop_for_gymnasium_envs_and_torchrls_collector_otherwise
             "its vector env resets by itself (hexrl.make_env turns auto-reset off)",
         ),
         (lambda: GymEnv("Pendulum-v1", frame_skip=2), "repeats each action (frame_skip=2)"),
+        (
+            lambda: TransformedEnv(
+                GymEnv("Pendulum-v1"),
+                Compose(
+                    ClipTransform(in_keys_inv=["action"], low=-2.0, high=2.0),
+                    ClipTransform(in_keys_inv=["action"], low=-1.0, high=1.0),
+                ),
+            ),
+            "it clips the action twice",
+        ),
         (lambda: hexrl.make_env("hexapod", num_envs=1, num_threads=1), "is a HexapodEnv"),
     ],
 )
