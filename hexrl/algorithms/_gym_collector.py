@@ -36,6 +36,8 @@ _ORDER = (DoubleToFloat, RewardSum, NormalizeObservation, ScaleReward)
 class _Pipeline:
     """A `TransformedEnv` over a Gymnasium env, taken apart."""
 
+    base: GymWrapper
+    """The innermost env, whose specs give the raw arrays' dtypes and shapes."""
     gym: Any
     """The Gymnasium env or vector env that `GymWrapper` wraps."""
     batch_shape: tuple[int, ...]
@@ -91,7 +93,7 @@ def gym_pipeline(env: EnvBase) -> _Pipeline | str:
     ranks = [next(i for i, kind in enumerate(_ORDER) if isinstance(t, kind)) for t in forward]
     if ranks != sorted(set(ranks)):
         return "its transforms are not in the order " + ", ".join(k.__name__ for k in _ORDER)
-    return _Pipeline(gym, tuple(env.batch_size), forward, clip)
+    return _Pipeline(env, gym, tuple(env.batch_size), forward, clip)
 
 
 def _applies(t: Any) -> bool:
@@ -129,7 +131,7 @@ class GymCollector:
         self._envs = _sync_envs(pipeline.gym)
         self._transforms = pipeline.transforms
         self._batch = pipeline.batch_shape
-        base = _innermost(env)
+        base = pipeline.base
         self._obs_dtype = base.observation_spec["observation"].dtype
         self._reward_dtype = base.reward_spec.dtype
         self._done_shape = tuple(base.full_done_spec["done"].shape)
@@ -256,9 +258,3 @@ def _sync_envs(gym: Any) -> list | None:
     import gymnasium
 
     return list(gym.envs) if isinstance(gym, gymnasium.vector.SyncVectorEnv) else None
-
-
-def _innermost(env: EnvBase) -> EnvBase:
-    while isinstance(env, TransformedEnv):
-        env = env.base_env
-    return env
