@@ -5,7 +5,7 @@ from the env (on a Gymnasium env, `GymCollector`: the same batches from a loop o
 arrays), `GAE` computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs`
 passes over `num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`,
 with Adam and a global gradient-norm clip (hexapod-facts §4). For speed, the envs can start
-out of phase (`staggered_starts`) and the loss can be compiled (`compile`).
+out of phase (`staggered_starts`) and the update can be compiled (`compile`).
 
 The actor's mean network is an `hexrl.policies.MLPPolicy` with a linear head (trained in its
 matrix-product mode), so `policy()` is that same module, frozen and exact, behind the frozen
@@ -36,7 +36,7 @@ from torchrl.objectives.value import GAE
 
 from hexrl._checks import at_least, check_choice, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.algorithms._compile import compile_losses
+from hexrl.algorithms._compile import compile_update
 from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
 from hexrl.algorithms._sampler import GaussianSampler
 from hexrl.algorithms.base import Algorithm
@@ -123,10 +123,11 @@ class PPOConfig:
     paper's: it ran one env. The shortened first episodes are trained on and charged, but not
     counted in `train/` metrics."""
     compile: bool = False
-    """Compile the loss with `torch.compile` (one graph of `ClipPPOLoss` and its backward;
-    needs a C++ compiler, and the first iteration spends seconds compiling). The same loss, in
-    other kernels: runs are reproducible and resume bitwise, but are not bitwise those of
-    `compile: false`."""
+    """Compile each minibatch's update with `torch.compile`: one graph of `ClipPPOLoss`, its
+    gradients (`torch.func.grad`) and the gradient-norm clip, then Adam's fused step
+    (`hexrl.algorithms._compile`; needs a C++ compiler, and the first iteration spends seconds
+    compiling). The same update, in other kernels: runs are reproducible and resume bitwise,
+    but are not bitwise those of `compile: false`."""
 
     collector: str = "auto"
     """How batches are collected: "Collector" (TorchRL's `Collector`), "gymnasium"
@@ -257,9 +258,6 @@ class PPO(Algorithm):
             # The modules are used as they are: no per-call parameter swapping.
             functional=False,
         )
-        self._losses = self._minibatch_losses
-        if c.compile:
-            self._losses = compile_losses(self.loss, self._minibatch_losses)
         self.gae = GAE(gamma=gamma, lmbda=lmbda, value_network=self.critic)
         if not c.bootstrap_truncated:
             self.gae.set_keys(terminated="done")
@@ -267,6 +265,11 @@ class PPO(Algorithm):
         self.optimizer = torch.optim.Adam(
             self._params, lr=self.learning_rate, eps=c.adam_eps, fused=True
         )
+        self._update = self._eager_update
+        if c.compile:
+            self._update = compile_update(
+                self.loss, self._minibatch_losses, self.optimizer, self.max_grad_norm
+            )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(frames_per_batch, device=device),
             sampler=SamplerWithoutReplacement(),
@@ -340,12 +343,7 @@ class PPO(Algorithm):
         size = self.frames_per_batch // self.num_minibatches
         for _ in range(self.num_epochs):
             for minibatch in self.buffer.sample().split(size):
-                total, logged = self._losses(minibatch)
-                self.optimizer.zero_grad()
-                total.backward()
-                nn.utils.clip_grad_norm_(self._params, self.max_grad_norm, foreach=True)
-                self.optimizer.step()
-                sums += logged
+                sums += self._update(minibatch)
         self.collector.update_policy_weights_()
         self.frames += data.numel()
         self.iterations += 1
@@ -362,6 +360,17 @@ class PPO(Algorithm):
         }
         metrics.update(_episode_metrics(data, self.fitness_name))
         return metrics
+
+    def _eager_update(self, batch: TensorDictBase) -> torch.Tensor:
+        """One minibatch's update (the loss, its backward, the clip, Adam's step); returns
+        `[4]` the values `_LOGGED` names. `compile: true` replaces it with `compile_update`'s
+        one graph of the same."""
+        total, logged = self._minibatch_losses(batch)
+        self.optimizer.zero_grad()
+        total.backward()
+        nn.utils.clip_grad_norm_(self._params, self.max_grad_norm, foreach=True)
+        self.optimizer.step()
+        return logged
 
     def _minibatch_losses(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         """The loss to minimise on one minibatch, and `[4]` the detached values `_LOGGED`

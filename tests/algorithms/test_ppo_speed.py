@@ -1,6 +1,6 @@
 """PPO's speed levers: the collection policy draws what the actor draws, staggered starts
-train on the cut episodes but leave them out of the metrics, the compiled loss is the eager
-loss and resumes bitwise, and Gymnasium envs come vectorised."""
+train on the cut episodes but leave them out of the metrics, the compiled update is the
+eager update and resumes bitwise, and Gymnasium envs come vectorised."""
 
 from __future__ import annotations
 
@@ -70,19 +70,35 @@ def _minibatch() -> TensorDict:
     )
 
 
-def test_the_compiled_loss_is_the_eager_loss(make_ppo):
-    eager, compiled = make_ppo(seed=0), make_ppo(seed=0, compile=True)
+def test_the_compiled_update_is_the_eager_update(make_ppo):
+    clip = 1e-3  # below the gradients' norm: the clip binds
+    eager, compiled = (make_ppo(seed=0, max_grad_norm=clip, compile=c) for c in (False, True))
     batch = _minibatch()
-    (total_e, logged_e), (total_c, logged_c) = (
-        ppo._losses(batch.clone()) for ppo in (eager, compiled)
-    )
+    for _ in range(3):  # Adam's later steps use its moments: three steps, not one
+        logged_e, logged_c = (ppo._update(batch.clone()) for ppo in (eager, compiled))
+        torch.testing.assert_close(logged_c, logged_e, rtol=1e-5, atol=1e-6)
     assert isinstance(compiled.loss.clip_value, float)
-    torch.testing.assert_close(total_c, total_e, rtol=1e-5, atol=1e-6)
-    torch.testing.assert_close(logged_c, logged_e, rtol=1e-5, atol=1e-6)
+    moved = 0
+    for (name, e), c, p0 in zip(
+        eager.loss.named_parameters(),
+        compiled.loss.parameters(),
+        make_ppo(seed=0).loss.parameters(),
+        strict=True,
+    ):
+        torch.testing.assert_close(c, e, rtol=1e-5, atol=1e-7, msg=name)
+        torch.testing.assert_close(c.grad, e.grad, rtol=1e-4, atol=1e-7, msg=name)
+        moved += not torch.equal(c, p0)
+    assert moved == len(list(eager.loss.parameters()))  # every parameter was updated
+    norm = torch.nn.utils.get_total_norm([p.grad for p in compiled.loss.parameters()])
+    torch.testing.assert_close(norm, torch.tensor(clip), rtol=1e-4, atol=0)
+    states = (ppo.optimizer.state_dict()["state"].values() for ppo in (eager, compiled))
+    for e, c in zip(*states, strict=True):
+        torch.testing.assert_close(c["exp_avg"], e["exp_avg"], rtol=1e-4, atol=1e-9)
+        assert int(c["step"]) == int(e["step"]) == 3
 
 
 @pytest.mark.slow
-def test_a_process_compiles_the_loss_of_ppo_after_ppo(make_ppo):
+def test_a_process_compiles_the_update_of_ppo_after_ppo(make_ppo):
     # Dynamo compiles one code object at most 8 times, and fullgraph makes the ninth an error:
     # a study's worker trains many PPOs in one process.
     from torch._dynamo.utils import counters
@@ -90,7 +106,7 @@ def test_a_process_compiles_the_loss_of_ppo_after_ppo(make_ppo):
     batch = _minibatch()
     before = counters["stats"]["unique_graphs"]
     for k in range(9):
-        make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._losses(batch.clone())
+        make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._update(batch.clone())
     assert counters["stats"]["unique_graphs"] - before == 9
 
 
