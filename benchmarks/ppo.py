@@ -5,17 +5,18 @@ and on HalfCheetah-v5 against Stable-Baselines3, each measured in one process.
     batches of 32 Ki frames, 10 epochs of 32 minibatches); a frame is one 15 ms control step.
     (a) raw `mujoco.rollout` of whole episodes, all cores, on joint targets PPO's stochastic
         policy produced: the physics limit for PPO's own gaits;
-    (b) hexrl: one PPO iteration (collection through TorchRL's `Collector`, then the updates)
-        as `hexrl train` runs the config (512 staggered envs x 64 steps, compiled loss), and
-        the same with the levers turned back one by one (their shares): 256 envs x 128 steps,
-        then the eager loss, then 64 envs x 512 steps in step (the config before);
+    (b) hexrl: one PPO iteration (the collection, then the updates) as `hexrl train` runs the
+        config (512 staggered envs x 64 steps through `TaskCollector`, compiled update), and
+        the same with the levers turned back one by one (their shares): TorchRL's
+        `Collector`, then 256 envs x 128 steps, then the eager update, then 64 envs x 512
+        steps in step (the config before);
     (c) baseline: the config's PPO on TorchRL's `GymEnv("hexrl/Hexapod-v0")`, one env, through
         TorchRL's `Collector` (`collector: Collector`), the way a Gymnasium env usually enters
         TorchRL; and, for comparison, the same through hexrl's `GymCollector` (`auto`).
     Targets on a 2-core machine: b/a >= 0.5 and b/c >= 5.
 (2) HalfCheetah-v5 with 1 and 8 envs, 2,048 steps per env and batch, 10 epochs of 32
     minibatches, [64, 64] tanh nets (configs/ppo/gym_mujoco.yaml): hexrl as configured (compiled
-    loss, `GymCollector`), with the eager loss, and with the eager loss through TorchRL's
+    update, `GymCollector`), with the eager update, and with the eager update through TorchRL's
     `Collector` (the collection before `GymCollector`), against Stable-Baselines3's PPO with
     the same settings and `VecNormalize` (hexrl normalises observations and rewards as PPO2
     does). SB3 is a benchmark-only extra: `pip install -e ".[bench]"`; without it (2) is
@@ -48,17 +49,21 @@ from hexrl.envs.backends import available_cores
 from hexrl.envs.normalization import NormalizeObservation
 
 CONFIGS = Path(__file__).parents[1] / "configs" / "ppo"
+TORCHRL = "algorithm.collector=Collector"
 LEVERS = {
-    "config: 512 staggered envs x 64 steps, compiled loss": [],
-    "256 staggered envs x 128 steps, compiled loss": ["env.num_envs=256"],
-    "256 staggered envs x 128 steps, eager loss": [
+    "config: 512 staggered envs x 64 steps, compiled update, TaskCollector": [],
+    "512 staggered envs x 64 steps, compiled update, TorchRL's Collector": [TORCHRL],
+    "256 staggered envs x 128 steps, compiled update, Collector": ["env.num_envs=256", TORCHRL],
+    "256 staggered envs x 128 steps, eager update, Collector": [
         "env.num_envs=256",
         "algorithm.compile=false",
+        TORCHRL,
     ],
-    "64 envs x 512 steps in step, eager loss (before)": [
+    "64 envs x 512 steps in step, eager update, Collector (before)": [
         "env.num_envs=64",
         "algorithm.staggered_starts=false",
         "algorithm.compile=false",
+        TORCHRL,
     ],
 }
 
@@ -173,13 +178,13 @@ def sb3_ppo(num_envs: int, seed: int = 0):
 
 HEXRL = {
     " (the config)": [],
-    ", eager loss": ["algorithm.compile=false"],
-    ", eager loss, TorchRL's Collector": [
+    ", eager update": ["algorithm.compile=false"],
+    ", eager update, TorchRL's Collector": [
         "algorithm.compile=false",
         "algorithm.collector=Collector",
     ],
 }
-"""hexrl's HalfCheetah contenders: the config (compiled loss, `GymCollector`), and each lever
+"""hexrl's HalfCheetah contenders: the config (compiled update, `GymCollector`), and each lever
 turned back in turn."""
 
 
@@ -192,7 +197,7 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
             overrides = [f"env.num_envs={n}", f"algorithm.frames_per_batch={batch}", *more]
             ppo = build_algorithm(load_config(CONFIGS / "gym_mujoco.yaml", overrides))
             ppo.set_seed(0)
-            for _ in range(2):  # warm-up: the compiled loss compiles in the first two steps
+            for _ in range(2):  # warm-up: the compiled update compiles in the first two steps
                 ppo.step()
             contenders[f"hexrl, {label}{suffix}"] = (n, ppo.step)
         if use_sb3:

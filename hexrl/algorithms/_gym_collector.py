@@ -47,10 +47,11 @@ class _Pipeline:
     clip: ClipTransform | None
 
 
-def _flat(transform: Any) -> list[Any]:
-    return (
-        [t for c in transform for t in _flat(c)] if isinstance(transform, Compose) else [transform]
-    )
+def flat_transforms(transform: Any) -> list[Any]:
+    """A transform's leaves, `Compose`s taken apart, in the order they apply."""
+    if isinstance(transform, Compose):
+        return [leaf for child in transform for leaf in flat_transforms(child)]
+    return [transform]
 
 
 def gym_pipeline(env: EnvBase) -> _Pipeline | str:
@@ -62,7 +63,7 @@ def gym_pipeline(env: EnvBase) -> _Pipeline | str:
 
     transforms: list[Any] = []
     while isinstance(env, TransformedEnv):
-        transforms = _flat(env.transform) + transforms
+        transforms = flat_transforms(env.transform) + transforms
         env = env.base_env
     if not isinstance(env, GymWrapper):
         return f"the env is a {type(env).__name__}, not TorchRL's GymWrapper/GymEnv"

@@ -1,11 +1,12 @@
 """PPO as the paper ran it (ppo_cpp, a port of Stable-Baselines' PPO2), from TorchRL's pieces.
 
 One `step()` is one PPO iteration: TorchRL's `Collector` gathers `frames_per_batch` frames
-from the env (on a Gymnasium env, `GymCollector`: the same batches from a loop over the env's
-arrays), `GAE` computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs`
-passes over `num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`,
-with Adam and a global gradient-norm clip (hexapod-facts §4). For speed, the envs can start
-out of phase (`staggered_starts`) and the update can be compiled (`compile`).
+from the env (on hexrl's locomotion env `TaskCollector`, on a Gymnasium env `GymCollector`:
+the same batches from a loop over the env's tensors or arrays), `GAE` computes advantages
+once, and `ClipPPOLoss` is minimised for `num_epochs` passes over `num_minibatches`
+minibatches drawn without replacement from a `ReplayBuffer`, with Adam and a global
+gradient-norm clip (hexapod-facts §4). For speed, the envs can start out of phase
+(`staggered_starts`) and the update can be compiled (`compile`).
 
 The actor's mean network is an `hexrl.policies.MLPPolicy` with a linear head (trained in its
 matrix-product mode), so `policy()` is that same module, frozen and exact, behind the frozen
@@ -39,6 +40,7 @@ from hexrl.algorithms._collector_state import collector_state, load_collector_st
 from hexrl.algorithms._compile import compile_update
 from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
 from hexrl.algorithms._sampler import GaussianSampler
+from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
 from hexrl.algorithms.base import Algorithm
 from hexrl.envs.contract import is_task_env
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
@@ -63,7 +65,7 @@ _LOGGED = {
 }
 """`ClipPPOLoss`'s outputs averaged over an iteration's minibatches, and their `ppo/` names."""
 
-COLLECTORS = ("auto", "Collector", "gymnasium")
+COLLECTORS = ("auto", "Collector", "task", "gymnasium")
 """`PPOConfig.collector`'s choices."""
 
 
@@ -130,10 +132,12 @@ class PPOConfig:
     but are not bitwise those of `compile: false`."""
 
     collector: str = "auto"
-    """How batches are collected: "Collector" (TorchRL's `Collector`), "gymnasium"
-    (`GymCollector`: a Gymnasium env stepped in one loop over its arrays, the same batches
-    bitwise, in a fraction of the time) or "auto": "gymnasium" where the env is a Gymnasium
-    env that loop can step (`hexrl.make_env("gym:...")`), "Collector" otherwise."""
+    """How batches are collected: "Collector" (TorchRL's `Collector`), "task"
+    (`TaskCollector`: hexrl's locomotion env stepped in one loop over its task), "gymnasium"
+    (`GymCollector`: a Gymnasium env stepped in one loop over its arrays), or "auto": "task"
+    or "gymnasium" where the env is one that loop can step (`hexrl.make_env("hexapod")` or
+    `hexrl.make_env("gym:...")` on the CPU), "Collector" otherwise. The loops give the
+    `Collector`'s batches bitwise, in less time."""
 
     def __post_init__(self) -> None:
         check_hidden(self.hidden)
@@ -421,7 +425,7 @@ class PPO(Algorithm):
             "env": self.env.get_state() if is_task_env(self.env) else None,
             "collector": (
                 self.collector.state_dict()
-                if isinstance(self.collector, GymCollector)
+                if isinstance(self.collector, TaskCollector | GymCollector)
                 else collector_state(self.collector)
             ),
         }
@@ -442,7 +446,15 @@ class PPO(Algorithm):
             self._fresh_episodes = True
             return
         self.env.set_state(state["env"])
-        load_collector_state(self.collector, state["collector"])
+        if isinstance(self.collector, TaskCollector):
+            self.collector.load_state_dict(state["collector"])
+        elif "carrier_batch" not in state["collector"]:
+            raise ValueError(
+                "the state was collected by TaskCollector (collector: task or auto), whose "
+                "carrier TorchRL's Collector can't continue from; load it with collector: auto"
+            )
+        else:
+            load_collector_state(self.collector, state["collector"])
 
 
 _OLD_LAYER = {
@@ -474,16 +486,22 @@ def _upgrade(state: dict[str, Any], batch: list[int]) -> dict[str, Any]:
     return state
 
 
+_LOOPS = {"task": (task_pipeline, TaskCollector), "gymnasium": (gym_pipeline, GymCollector)}
+"""The collectors written as loops, each after what says whether it can step an env (the
+pipeline, or why not)."""
+
+
 def _collector(env: EnvBase, sampler: GaussianSampler, c: PPOConfig) -> Any:
     """`c.collector`'s collector of `c.frames_per_batch` frames from `env` with `sampler`."""
     choice = c.collector
     if choice == "auto":
-        choice = "Collector" if isinstance(gym_pipeline(env), str) else "gymnasium"
-    if choice == "gymnasium":
+        fits = (n for n, (take_apart, _) in _LOOPS.items() if not isinstance(take_apart(env), str))
+        choice = next(fits, "Collector")
+    if choice in _LOOPS:
         try:
-            return GymCollector(env, sampler, c.frames_per_batch)
+            return _LOOPS[choice][1](env, sampler, c.frames_per_batch)
         except ValueError as error:
-            raise ValueError(f"collector='gymnasium': {error}; use collector='Collector'") from None
+            raise ValueError(f"collector={choice!r}: {error}; use collector='Collector'") from None
     with warnings.catch_warnings():
         # The collector warns that the env may hold policy transforms; it holds none.
         warnings.simplefilter("ignore", FutureWarning)

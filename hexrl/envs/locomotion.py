@@ -10,7 +10,7 @@ from torchrl.envs import EnvBase
 
 from hexrl._checks import check_positive_int, check_tensor
 from hexrl.envs.physics import PhysicsBackend, make_backend
-from hexrl.envs.task import LocomotionTask, clock, observation_dim
+from hexrl.envs.task import LocomotionTask, Transition, clock, observation_dim
 
 
 class LocomotionEnv(EnvBase):
@@ -187,6 +187,12 @@ class LocomotionEnv(EnvBase):
         action = tensordict.get("action", None)
         if action is None:
             raise KeyError("the input tensordict has no 'action' entry")
+        t = self.step_task(action)
+        return self._output(t.contact, t.diverged, t.diverged, t.truncated, t.reward)
+
+    def step_task(self, action: torch.Tensor) -> Transition:
+        """One control step of the task on `[N, J]` actions, checked as `step` checks them,
+        without the TensorDict around it (`step` is this and `_output`)."""
         # On a GPU the finiteness check would wait for the device every step; a NaN action
         # there makes the physics diverge instead, which ends the episode (`terminated`).
         check_tensor(
@@ -196,8 +202,7 @@ class LocomotionEnv(EnvBase):
             self.device,
             finite=self.device.type == "cpu",
         )
-        t = self.task.step(action)
-        return self._output(t.contact, t.diverged, t.diverged, t.truncated, t.reward)
+        return self.task.step(action)
 
     def _set_seed(self, seed: int | None) -> None:
         self.task.seed(seed)

@@ -68,17 +68,26 @@ class StaggeredStarts(Transform):
         if self.left.device != device:
             self.left, self.shortening = self.left.to(device), self.shortening.to(device)
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        done = next_tensordict.get("done")  # [N, 1]
+    def advance(self, done: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One step of the countdown, given the env's `done` `[N, 1]`: returns where this
+        step is cut `[N, 1]` (to add to `truncated` and `done`) and `"shortened"` `[N, 1]`."""
         self._on(done.device)
         shortened = self.shortening.reshape(done.shape).clone()
         self.left -= self.shortening.long()
         ended = done.reshape(-1)
         cut = self.shortening & (self.left == 0) & ~ended
-        cut_here = cut.reshape(done.shape)
-        next_tensordict.set("truncated", next_tensordict.get("truncated") | cut_here)
-        next_tensordict.set("done", done | cut_here)
         self.shortening &= ~(ended | cut)
+        return cut.reshape(done.shape), shortened
+
+    def shortened(self, shape: torch.Size) -> torch.Tensor:
+        """`"shortened"` at a reset, in the shape of the env's `done`."""
+        return self.shortening.reshape(shape).clone()
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        done = next_tensordict.get("done")  # [N, 1]
+        cut, shortened = self.advance(done)
+        next_tensordict.set("truncated", next_tensordict.get("truncated") | cut)
+        next_tensordict.set("done", done | cut)
         next_tensordict.set("shortened", shortened)
         return next_tensordict
 
@@ -87,7 +96,7 @@ class StaggeredStarts(Transform):
     ) -> TensorDictBase:
         done = tensordict_reset.get("done")
         self._on(done.device)
-        tensordict_reset.set("shortened", self.shortening.reshape(done.shape).clone())
+        tensordict_reset.set("shortened", self.shortened(done.shape))
         return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

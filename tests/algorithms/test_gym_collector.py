@@ -82,12 +82,14 @@ def test_the_batches_and_the_training_are_the_collectors_bitwise(num_envs, vecto
         ppo.env.close()
 
 
-def test_auto_picks_the_loop_for_gymnasium_envs_and_torchrls_collector_otherwise(make_hexapod):
+def test_auto_picks_the_loop_for_gymnasium_envs_and_the_task_loop_for_task_envs(make_hexapod):
     settings = {**SETTINGS, "frames_per_batch": 64}
     gym = PPO(build_env(EnvConfig(name="gym:Pendulum-v1", num_envs=2)), **settings)
     assert isinstance(gym.collector, GymCollector)
     task = PPO(make_hexapod(num_envs=2), **settings)
-    assert type(task.collector).__name__ == "Collector"
+    assert type(task.collector).__name__ == "TaskCollector"
+    forced = PPO(make_hexapod(num_envs=2), collector="Collector", **settings)
+    assert type(forced.collector).__name__ == "Collector"
     with pytest.raises(
         ValueError,
         match=r"collector='gymnasium': GymCollector can't step this env: the env is a "

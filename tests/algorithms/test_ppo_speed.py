@@ -20,11 +20,14 @@ def test_the_collection_policy_draws_bitwise_what_the_actor_draws(make_ppo):
     ppo = make_ppo(seed=0, log_std_init=-0.5)
     observation = torch.randn(N, 18, generator=torch.Generator().manual_seed(1))
     draws = []
-    for module in (ppo.actor, ppo.collector.policy):
+    for module in (ppo.actor, ppo.collector.policy):  # the actor, then TaskCollector's sampler
         torch.manual_seed(7)
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
-            td = module(TensorDict(observation=observation, batch_size=[N]))
-        draws.append((td["action"], td["action_log_prob"]))
+            if module is ppo.actor:
+                td = module(TensorDict(observation=observation, batch_size=[N]))
+                draws.append((td["action"], td["action_log_prob"]))
+            else:
+                draws.append(module(observation))
     assert torch.equal(draws[0][0], draws[1][0]) and torch.equal(draws[0][1], draws[1][1])
     assert not torch.equal(draws[0][0], ppo.mean(observation))  # a draw, not the mean
 

@@ -1,0 +1,197 @@
+"""`TaskCollector`: PPO's batches from hexrl's locomotion env, stepped in one loop over its task.
+
+Written by hand for the same reason as `GymCollector`: on the paper's closed-loop settings
+(512 envs x 64 steps a batch) TorchRL's `Collector`, `TransformedEnv` and the env's
+TensorDicts cost about 4 ms a step around about 12 ms of physics, most of it per-call work
+that does not grow with the envs; a partial reset, which staggered starts bring at almost
+every step, goes through the same stack again. The loop here calls the env's own step
+(`LocomotionEnv.step_task`, which checks the action as `step` does), the actor's sampler and
+the transforms' tensor functions (`StaggeredStarts.advance`, `NormalizeObservation.observe`,
+`ScaleReward.scale`) in the order the `TransformedEnv` applies them, and hands back the
+TensorDict the `Collector` would have: every key PPO reads, bitwise
+(tests/algorithms/test_task_collector.py).
+
+It takes the pipeline `PPO` builds on a `LocomotionEnv` on the CPU and nothing else;
+`task_pipeline` says why any other env is not one (PPO then uses TorchRL's `Collector`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.envs import EnvBase, RewardSum, TransformedEnv
+
+from hexrl.algorithms._gym_collector import flat_transforms
+from hexrl.envs.locomotion import LocomotionEnv
+from hexrl.envs.normalization import NormalizeObservation, ScaleReward
+from hexrl.envs.stagger import StaggeredStarts
+
+_ORDER = (StaggeredStarts, RewardSum, NormalizeObservation, ScaleReward)
+"""The transforms the loop applies, in the only order it applies them (`PPO`'s)."""
+
+
+@dataclass
+class _Pipeline:
+    """A `TransformedEnv` over a `LocomotionEnv`, taken apart."""
+
+    base: LocomotionEnv
+    transforms: list[Any]
+    """In `_ORDER`."""
+
+
+def task_pipeline(env: EnvBase) -> _Pipeline | str:
+    """`env` taken apart for `TaskCollector`, or why it can't be: a `LocomotionEnv` on the
+    CPU inside `TransformedEnv`s of the transforms in `_ORDER`, each at most once."""
+    transforms: list[Any] = []
+    while isinstance(env, TransformedEnv):
+        transforms = flat_transforms(env.transform) + transforms
+        env = env.base_env
+    if not isinstance(env, LocomotionEnv):
+        return f"the env is a {type(env).__name__}, not hexrl's LocomotionEnv"
+    if env.device != torch.device("cpu"):
+        return f"the env is on {env.device}, not the CPU"
+    for t in transforms:
+        if isinstance(t, RewardSum) and (t.in_keys, t.out_keys) != (["reward"], ["episode_reward"]):
+            return "its RewardSum sums other keys than reward into episode_reward"
+        if not isinstance(t, _ORDER):
+            return f"it has a {type(t).__name__} transform, which TaskCollector does not apply"
+    ranks = [next(i for i, kind in enumerate(_ORDER) if isinstance(t, kind)) for t in transforms]
+    if ranks != sorted(set(ranks)):
+        return "its transforms are not in the order " + ", ".join(k.__name__ for k in _ORDER)
+    return _Pipeline(env, transforms)
+
+
+class TaskCollector:
+    """Yields `[N, T]` TensorDicts of `frames_per_batch` frames, as TorchRL's `Collector` on
+    the same env and policy would: `observation`, `action`, `action_log_prob`, and under
+    `"next"` the `observation`, `reward`, `done`, `terminated`, `truncated`, `distance` (the
+    env's fitness), and `episode_reward` and `shortened` where `RewardSum` and
+    `StaggeredStarts` are there, after the env's transforms. Envs whose episode ended are
+    reset before the next step, as `Collector` does.
+
+    Args:
+        env: the `TransformedEnv` PPO collects from (`task_pipeline` must accept it).
+        policy: `[N, O]` observations to `[N, A]` actions and `[N]` log-probabilities (PPO's
+            `GaussianSampler`), called under `no_grad`.
+        frames_per_batch: a multiple of N.
+
+    Raises:
+        ValueError: an env `task_pipeline` does not accept, naming why.
+    """
+
+    def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
+        pipeline = task_pipeline(env)
+        if isinstance(pipeline, str):
+            raise ValueError(f"TaskCollector can't step this env: {pipeline}")
+        self.env, self.policy = env, policy
+        self._base, self._transforms = pipeline.base, pipeline.transforms
+        self._kinds = {type(t) for t in pipeline.transforms}
+        self._done_shape = tuple(self._base.full_done_spec["done"].shape)  # [N, 1]
+        self.steps = frames_per_batch // self._base.batch_size.numel()
+        self.frames = 0
+        self.iterations = 0
+        self.reset()
+
+    def __iter__(self) -> TaskCollector:
+        return self
+
+    def __next__(self) -> TensorDict:
+        with torch.no_grad():
+            data = self._collect()
+        self.frames += data.numel()
+        self.iterations += 1
+        return data
+
+    def reset(self) -> None:
+        """Resets every env and the transforms' per-episode state, as `env.reset()` does."""
+        self._base.task.reset(None)
+        self._observation = self._reset_observation(None)
+        self._episode_reward = torch.zeros(self._done_shape)
+
+    def update_policy_weights_(self) -> None:
+        """Nothing to do: the loop calls the policy module itself, not a copy."""
+
+    def shutdown(self, close_env: bool = False) -> None:
+        if close_env:
+            self.env.close()
+
+    def state_dict(self) -> dict[str, Any]:
+        """The counters and the current step's observations and episode returns (the env's
+        own state is the env's `get_state`)."""
+        return {
+            "frames": self.frames,
+            "iter": self.iterations,
+            "carrier": {
+                "observation": self._observation.clone(),
+                "episode_reward": self._episode_reward.clone(),
+            },
+        }
+
+    def load_state_dict(self, state: dict[str, Any], *, carrier: bool = True) -> None:
+        """Restores what `state_dict` returned, or a TorchRL `Collector`'s state from
+        `hexrl.algorithms._collector_state` (whose carrier holds the same two entries)."""
+        self.frames, self.iterations = state["frames"], state["iter"]
+        if carrier:
+            self._observation = state["carrier"]["observation"].clone()
+            self._episode_reward = state["carrier"]["episode_reward"].clone()
+
+    def _reset_observation(self, mask: torch.Tensor | None) -> torch.Tensor:
+        """`[N, O]` the observations after a reset of the envs `mask` `[N, 1]` selects (None:
+        all), as the transforms' `_reset` give them: normalised, not counted in the
+        statistics; the ended envs' discounted returns restart."""
+        x = self._base.task.observation()
+        for t in self._transforms:
+            if isinstance(t, NormalizeObservation):
+                x = t.stats.normalize(x, t.clip)
+            elif isinstance(t, ScaleReward):
+                t.reset_returns(None if mask is None else mask.reshape(-1))
+        return x
+
+    def _collect(self) -> TensorDict:
+        keys = ("observation", "action", "action_log_prob", "next_observation", "reward")
+        keys += ("terminated", "truncated", "done", "distance", "shortened", "episode_reward")
+        out: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+        task, shape = self._base.task, self._done_shape
+        obs, episode_reward = self._observation, self._episode_reward
+        shortened = None
+        for _ in range(self.steps):
+            action, log_prob = self.policy(obs)
+            t = self._base.step_task(action)
+            reward = t.reward.reshape(shape)
+            terminated, truncated = t.diverged.reshape(shape), t.truncated.reshape(shape)
+            done = terminated | truncated
+            next_obs, distance = task.observation(), task.distance().reshape(shape)
+            for transform in self._transforms:
+                if isinstance(transform, StaggeredStarts):
+                    cut, shortened = transform.advance(done)
+                    truncated, done = truncated | cut, done | cut
+                elif isinstance(transform, RewardSum):
+                    episode_reward = episode_reward + reward
+                elif isinstance(transform, NormalizeObservation):
+                    next_obs = transform.observe(next_obs)
+                else:
+                    reward = transform.scale(reward, done)
+            values = (obs, action, log_prob, next_obs, reward, terminated, truncated, done)
+            values += (distance, shortened, episode_reward)
+            for key, value in zip(keys, values, strict=True):
+                out[key].append(value)
+            obs = next_obs
+            if done.any():
+                task.reset(done.reshape(-1))
+                obs = torch.where(done, self._reset_observation(done), obs)
+                episode_reward = torch.where(done, 0.0, episode_reward)
+        self._observation, self._episode_reward = obs, episode_reward
+        batch = [shape[0], self.steps]
+        nxt = {key: torch.stack(out.pop(key), 1) for key in keys[4:9]}
+        nxt["observation"] = torch.stack(out.pop("next_observation"), 1)
+        shortened, episode = out.pop("shortened"), out.pop("episode_reward")
+        if StaggeredStarts in self._kinds:
+            nxt["shortened"] = torch.stack(shortened, 1)
+        if RewardSum in self._kinds:
+            nxt["episode_reward"] = torch.stack(episode, 1)
+        root = {key: torch.stack(values, 1) for key, values in out.items()}
+        return TensorDict({**root, "next": TensorDict(nxt, batch)}, batch)
