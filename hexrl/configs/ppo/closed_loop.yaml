@@ -29,7 +29,9 @@ algorithm:
   normalize_rewards: true
   staggered_starts: true      # hexrl's: env i's first episode is cut at 333 - floor(333 i / 512)
                               # steps, so every batch sees each step of the 5 s episode ~98 times
-  compile: true               # torch.compile of ClipPPOLoss (hexrl's speed, not the paper's)
+  compile: true               # torch.compile of the update (hexrl's speed, not the paper's)
+  # collector: auto (the default) steps the env in hexrl's TaskCollector, bitwise TorchRL's
+  # Collector (collector: Collector) and faster.
 checkpoint:
   every: 10_000_000
 evaluation:

@@ -23,9 +23,10 @@ algorithm:
   max_grad_norm: 0.5
   adam_eps: 1.0e-5
   bootstrap_truncated: true   # Gymnasium's time limit is not the task's end
-  # hexrl's speed settings, not PPO2's: the loss compiled with torch.compile (needs a C++
-  # compiler; false gives the eager loss, the same training in other kernels), and the
-  # Gymnasium env stepped by hexrl's GymCollector (collector: auto; Collector is TorchRL's).
+  # hexrl's speed settings, not PPO2's: each minibatch's update compiled with torch.compile
+  # (needs a C++ compiler; false gives the eager update, the same training in other kernels),
+  # and the Gymnasium env stepped by hexrl's GymCollector (collector: auto; Collector is
+  # TorchRL's).
   compile: true
 checkpoint:
   every: 250_000
