@@ -23,8 +23,9 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
-from torchrl.envs.transforms import ClipTransform, Compose, DoubleToFloat, RewardSum
+from torchrl.envs.transforms import ClipTransform, DoubleToFloat, RewardSum
 
+from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 
 _ORDER = (DoubleToFloat, RewardSum, NormalizeObservation, ScaleReward)
@@ -45,13 +46,6 @@ class _Pipeline:
     transforms: list[Any]
     """The forward transforms, in `_ORDER`."""
     clip: ClipTransform | None
-
-
-def flat_transforms(transform: Any) -> list[Any]:
-    """A transform's leaves, `Compose`s taken apart, in the order they apply."""
-    if isinstance(transform, Compose):
-        return [leaf for child in transform for leaf in flat_transforms(child)]
-    return [transform]
 
 
 def gym_pipeline(env: EnvBase) -> _Pipeline | str:
@@ -106,7 +100,7 @@ def _applies(t: Any) -> bool:
     return isinstance(t, NormalizeObservation | ScaleReward)
 
 
-class GymCollector:
+class GymCollector(LoopCollector):
     """Yields `[*B, T]` TensorDicts of `frames_per_batch` frames, as TorchRL's `Collector` on
     the same env and policy would: `observation`, `action`, `action_log_prob`, and under
     `"next"` the `observation`, `reward`, `done`, `terminated`, `truncated` and
@@ -127,7 +121,7 @@ class GymCollector:
         pipeline = gym_pipeline(env)
         if isinstance(pipeline, str):
             raise ValueError(f"GymCollector can't step this env: {pipeline}")
-        self.env, self.policy = env, policy
+        super().__init__(env, policy)
         self._gym, self._clip = pipeline.gym, pipeline.clip
         self._envs = _sync_envs(pipeline.gym)
         self._transforms = pipeline.transforms
@@ -137,19 +131,7 @@ class GymCollector:
         self._reward_dtype = base.reward_spec.dtype
         self._done_shape = tuple(base.full_done_spec["done"].shape)
         self.steps = frames_per_batch // max(1, int(torch.Size(self._batch).numel()))
-        self.frames = 0
-        self.iterations = 0
         self.reset()
-
-    def __iter__(self) -> GymCollector:
-        return self
-
-    def __next__(self) -> TensorDict:
-        with torch.no_grad():
-            data = self._collect()
-        self.frames += data.numel()
-        self.iterations += 1
-        return data
 
     def reset(self) -> None:
         """Resets every env (Gymnasium's `reset()`, unseeded: the env's seed is `set_seed`'s)
@@ -157,13 +139,6 @@ class GymCollector:
         obs, _ = self._gym.reset()
         self._observation = self._reset_observation(obs, None)
         self._episode_reward = torch.zeros(self._done_shape, dtype=self._reward_dtype)
-
-    def update_policy_weights_(self) -> None:
-        """Nothing to do: the loop calls the policy module itself, not a copy."""
-
-    def shutdown(self, close_env: bool = False) -> None:
-        if close_env:
-            self.env.close()
 
     def state_dict(self) -> dict[str, int]:
         """The counters; the Gymnasium envs' state can't be saved, so neither can the current

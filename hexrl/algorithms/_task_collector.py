@@ -25,7 +25,7 @@ from tensordict import TensorDict
 from torch import nn
 from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 
-from hexrl.algorithms._gym_collector import flat_transforms
+from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
 from hexrl.envs.locomotion import LocomotionEnv
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 from hexrl.envs.stagger import StaggeredStarts
@@ -65,7 +65,7 @@ def task_pipeline(env: EnvBase) -> _Pipeline | str:
     return _Pipeline(env, transforms)
 
 
-class TaskCollector:
+class TaskCollector(LoopCollector):
     """Yields `[N, T]` TensorDicts of `frames_per_batch` frames, as TorchRL's `Collector` on
     the same env and policy would: `observation`, `action`, `action_log_prob`, and under
     `"next"` the `observation`, `reward`, `done`, `terminated`, `truncated`, `distance` (the
@@ -87,37 +87,18 @@ class TaskCollector:
         pipeline = task_pipeline(env)
         if isinstance(pipeline, str):
             raise ValueError(f"TaskCollector can't step this env: {pipeline}")
-        self.env, self.policy = env, policy
+        super().__init__(env, policy)
         self._base, self._transforms = pipeline.base, pipeline.transforms
         self._kinds = {type(t) for t in pipeline.transforms}
         self._done_shape = tuple(self._base.full_done_spec["done"].shape)  # [N, 1]
         self.steps = frames_per_batch // self._base.batch_size.numel()
-        self.frames = 0
-        self.iterations = 0
         self.reset()
-
-    def __iter__(self) -> TaskCollector:
-        return self
-
-    def __next__(self) -> TensorDict:
-        with torch.no_grad():
-            data = self._collect()
-        self.frames += data.numel()
-        self.iterations += 1
-        return data
 
     def reset(self) -> None:
         """Resets every env and the transforms' per-episode state, as `env.reset()` does."""
         self._base.task.reset(None)
         self._observation = self._reset_observation(None)
         self._episode_reward = torch.zeros(self._done_shape)
-
-    def update_policy_weights_(self) -> None:
-        """Nothing to do: the loop calls the policy module itself, not a copy."""
-
-    def shutdown(self, close_env: bool = False) -> None:
-        if close_env:
-            self.env.close()
 
     def state_dict(self) -> dict[str, Any]:
         """The counters and the current step's observations and episode returns (the env's
