@@ -104,6 +104,7 @@ class TaskCollector(LoopCollector):
         """The counters and the current step's observations and episode returns (the env's
         own state is the env's `get_state`)."""
         return {
+            "by": "TaskCollector",
             "frames": self.frames,
             "iter": self.iterations,
             "carrier": {
@@ -112,13 +113,12 @@ class TaskCollector(LoopCollector):
             },
         }
 
-    def load_state_dict(self, state: dict[str, Any], *, carrier: bool = True) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restores what `state_dict` returned, or a TorchRL `Collector`'s state from
         `hexrl.algorithms._collector_state` (whose carrier holds the same two entries)."""
         self.frames, self.iterations = state["frames"], state["iter"]
-        if carrier:
-            self._observation = state["carrier"]["observation"].clone()
-            self._episode_reward = state["carrier"]["episode_reward"].clone()
+        self._observation = state["carrier"]["observation"].clone()
+        self._episode_reward = state["carrier"]["episode_reward"].clone()
 
     def _reset_observation(self, mask: torch.Tensor | None) -> torch.Tensor:
         """`[N, O]` the observations after a reset of the envs `mask` `[N, 1]` selects (None:

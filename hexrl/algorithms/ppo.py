@@ -39,6 +39,7 @@ from hexrl._checks import at_least, check_choice, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
 from hexrl.algorithms._compile import compile_update
 from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
+from hexrl.algorithms._loop_collector import LoopCollector
 from hexrl.algorithms._sampler import GaussianSampler
 from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
 from hexrl.algorithms.base import Algorithm
@@ -425,7 +426,7 @@ class PPO(Algorithm):
             "env": self.env.get_state() if is_task_env(self.env) else None,
             "collector": (
                 self.collector.state_dict()
-                if isinstance(self.collector, TaskCollector | GymCollector)
+                if isinstance(self.collector, LoopCollector)
                 else collector_state(self.collector)
             ),
         }
@@ -448,7 +449,7 @@ class PPO(Algorithm):
         self.env.set_state(state["env"])
         if isinstance(self.collector, TaskCollector):
             self.collector.load_state_dict(state["collector"])
-        elif "carrier_batch" not in state["collector"]:
+        elif state["collector"].get("by") == "TaskCollector":
             raise ValueError(
                 "the state was collected by TaskCollector (collector: task or auto), whose "
                 "carrier TorchRL's Collector can't continue from; load it with collector: auto"
