@@ -154,10 +154,11 @@ def hexapod(rounds: int, baseline_rounds: int) -> None:
 def sb3_ppo(num_envs: int, seed: int = 0):
     from stable_baselines3 import PPO as SB3PPO
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
     env = VecNormalize(make_vec_env("HalfCheetah-v5", n_envs=num_envs, seed=seed), gamma=0.99)
-    return SB3PPO(
+    model = SB3PPO(
         "MlpPolicy",
         env,
         n_steps=2048,
@@ -174,6 +175,9 @@ def sb3_ppo(num_envs: int, seed: int = 0):
         seed=seed,
         device="cpu",
     )
+    # A logger without outputs: SB3's default makes a /tmp/SB3-<time> folder at every learn().
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 HEXRL = {
