@@ -212,6 +212,8 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
                 model.learn(batch, reset_num_timesteps=False)
 
             contenders[f"SB3, {label}"] = (n, learn)
+    for _, step in contenders.values():  # an untimed round: the first timed one ran slow
+        step()
     rates = {name: [] for name in contenders}
     for r in range(rounds):
         for name, (n, step) in contenders.items():
