@@ -212,7 +212,9 @@ def cheetah(rounds: int, use_sb3: bool) -> None:
                 model.learn(batch, reset_num_timesteps=False)
 
             contenders[f"SB3, {label}"] = (n, learn)
-    for _, step in contenders.values():  # an untimed round: the first timed one ran slow
+    # An untimed round: without it the first contender's first timed round ran at about half
+    # its speed in every run (after the other contenders' warm-ups; not a recompilation).
+    for _, step in contenders.values():
         step()
     rates = {name: [] for name in contenders}
     for r in range(rounds):
