@@ -19,7 +19,7 @@ The float is the buffer's value, so the loss is the same.
 
 Dynamo keeps the graphs it compiles per code object, and compiles one at most 8 times
 (`recompile_limit`); with `fullgraph=True` the ninth is an error. Every PPO's update is a new
-variant (its modules, its optimiser, its clip range), and a study's worker process trains PPO
+variant (its modules, its clip range), and a study's worker process trains PPO
 after PPO, so each PPO compiles a function with a code object of its own.
 """
 
