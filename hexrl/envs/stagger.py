@@ -79,10 +79,6 @@ class StaggeredStarts(Transform):
         self.shortening &= ~(ended | cut)
         return cut.reshape(done.shape), shortened
 
-    def shortened(self, shape: torch.Size) -> torch.Tensor:
-        """`"shortened"` at a reset, in the shape of the env's `done`."""
-        return self.shortening.reshape(shape).clone()
-
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         done = next_tensordict.get("done")  # [N, 1]
         cut, shortened = self.advance(done)
@@ -96,7 +92,7 @@ class StaggeredStarts(Transform):
     ) -> TensorDictBase:
         done = tensordict_reset.get("done")
         self._on(done.device)
-        tensordict_reset.set("shortened", self.shortened(done.shape))
+        tensordict_reset.set("shortened", self.shortening.reshape(done.shape).clone())
         return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
