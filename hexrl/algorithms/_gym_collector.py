@@ -118,10 +118,8 @@ class GymCollector(LoopCollector):
     """
 
     def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
-        pipeline = gym_pipeline(env)
-        if isinstance(pipeline, str):
-            raise ValueError(f"GymCollector can't step this env: {pipeline}")
-        super().__init__(env, policy)
+        super().__init__(env, policy, gym_pipeline)
+        pipeline = self.pipeline
         self._gym, self._clip = pipeline.gym, pipeline.clip
         self._envs = _sync_envs(pipeline.gym)
         self._transforms = pipeline.transforms

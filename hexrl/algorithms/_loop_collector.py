@@ -4,6 +4,8 @@ counters, `reset`, `update_policy_weights_` and `shutdown`."""
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -20,7 +22,7 @@ def flat_transforms(transform: Any) -> list[Any]:
     return [transform]
 
 
-class LoopCollector:
+class LoopCollector(ABC):
     """Yields `_collect()`'s batches under `no_grad`, counting their frames.
 
     Subclasses set `steps` (per env and batch), implement `_collect` and `reset`, and call
@@ -29,8 +31,19 @@ class LoopCollector:
 
     steps: int
 
-    def __init__(self, env: EnvBase, policy: nn.Module) -> None:
-        self.env, self.policy = env, policy
+    def __init__(
+        self, env: EnvBase, policy: nn.Module, take_apart: Callable[[EnvBase], Any]
+    ) -> None:
+        """`take_apart(env)` gives the env taken apart for the loop (kept as `pipeline`), or
+        why the loop can't step it.
+
+        Raises:
+            ValueError: `take_apart` returned why the loop can't step `env`.
+        """
+        pipeline = take_apart(env)
+        if isinstance(pipeline, str):
+            raise ValueError(f"{type(self).__name__} can't step this env: {pipeline}")
+        self.env, self.policy, self.pipeline = env, policy, pipeline
         self.frames = 0
         self.iterations = 0
 
@@ -44,14 +57,17 @@ class LoopCollector:
         self.iterations += 1
         return data
 
+    @abstractmethod
     def _collect(self) -> TensorDict:
-        raise NotImplementedError
+        """One batch: `[*B, steps]` frames of the env, as TorchRL's `Collector` yields them."""
 
+    @abstractmethod
     def reset(self) -> None:
-        raise NotImplementedError
+        """Starts every env's episode afresh, as `env.reset()` does."""
 
     def update_policy_weights_(self) -> None:
         """Nothing to do: the loop calls the policy module itself, not a copy."""
+        return None
 
     def shutdown(self, close_env: bool = False) -> None:
         if close_env:

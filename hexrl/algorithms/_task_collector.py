@@ -84,10 +84,8 @@ class TaskCollector(LoopCollector):
     """
 
     def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
-        pipeline = task_pipeline(env)
-        if isinstance(pipeline, str):
-            raise ValueError(f"TaskCollector can't step this env: {pipeline}")
-        super().__init__(env, policy)
+        super().__init__(env, policy, task_pipeline)
+        pipeline = self.pipeline
         self._base, self._transforms = pipeline.base, pipeline.transforms
         self._kinds = {type(t) for t in pipeline.transforms}
         self._done_shape = tuple(self._base.full_done_spec["done"].shape)  # [N, 1]

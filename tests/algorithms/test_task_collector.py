@@ -41,7 +41,6 @@ def test_the_batches_and_the_training_are_the_collectors_bitwise(controller, sta
     for ppo in (torchrl_ppo, ours):
         torch.manual_seed(0)  # the same draws for both (the trainer seeds torch so)
         batches[ppo] = [next(ppo._batches) for _ in range(4)]  # 400 steps: every env ends
-    keys = set()
     for expected, got in zip(batches[torchrl_ppo], batches[ours], strict=True):
         assert got.batch_size == expected.batch_size == torch.Size([N, 100])
         keys = sorted(got.keys(True, True), key=str)
