@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm  # not tqdm.auto: in Jupyter it wants ipywidgets, and warns without
 
+from hexrl import portable
 from hexrl._checks import check_choice, check_positive_int
 from hexrl.algorithms.evaluation import evaluate_policy
 from hexrl.checkpoint import write_atomic
@@ -372,7 +373,7 @@ class Evaluation(Hook):
             max_steps=self.max_steps,
         ).fitness
         name = f"eval/{self.metric}"
-        return {name: float(score.mean()), f"{name}_min": float(score.min())}
+        return {name: portable.mean(score), f"{name}_min": float(score.min())}
 
     def shutdown(self, trainer: Trainer) -> None:
         if self.env is not None:

@@ -18,9 +18,11 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 
+from hexrl import portable
 from hexrl._checks import check_choice, check_positive_int
 
 HEADS = ("tanh", "linear")
@@ -29,33 +31,38 @@ search's nets) or nothing (PPO's Gaussian mean, clipped by the env, as in the pa
 
 
 def linear(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
-    """`h @ weight.T + bias`, summed in a fixed order (bias, then input 0, 1, ...).
+    """`h @ weight.T + bias`: exact products, summed in float64 in a fixed order (bias, then
+    input 0, 1, ...), rounded once to float32.
 
     Written out because float32 matrix products round differently for different batch
-    shapes (`bmm` over a population, `mm` over one policy's steps, a single row): with separate
-    multiplies and adds every element is rounded the same way whatever the shape. The inputs
-    are at most 18 wide, so the loop is short.
+    shapes (`bmm` over a population, `mm` over one policy's steps, a single row) and CPUs
+    (their blocking follows the SIMD width). A product of two float32 numbers is exact in
+    float64, and each addition here is one IEEE operation, so every element rounds the same
+    way whatever the shape, the device or the CPU. The inputs are at most 18 wide, so the loop
+    is short. `MLP` computes the same numbers with numpy on the CPU (`_numpy_forward`).
 
     Args:
-        h: `[..., B, I]` inputs.
-        weight: `[..., O, I]`, broadcast against `h`'s leading dims.
-        bias: `[..., O]`.
+        h: `[..., B, I]` float32 inputs.
+        weight: `[..., O, I]` float32, broadcast against `h`'s leading dims.
+        bias: `[..., O]` float32.
 
     Returns:
-        `[..., B, O]`.
+        `[..., B, O]` float32.
     """
-    out = bias.unsqueeze(-2)
+    products = h.to(torch.float64).unsqueeze(-2) * weight.to(torch.float64).unsqueeze(-3)
+    out = bias.to(torch.float64).unsqueeze(-2)
     for k in range(h.shape[-1]):
-        out = out + h[..., k : k + 1] * weight[..., :, k].unsqueeze(-2)
-    return out
+        out = out + products[..., k]
+    return out.to(torch.float32)
 
 
 class MLPPolicy(nn.Module):
     """One MLP as a module: observations `[..., B, O]` to actions `[..., B, A]`.
 
-    Its layers are `nn.Linear` (the usual state-dict keys) computed with `linear`, so it is
-    bitwise equal to the same parameters evaluated in an `MLP` population, and it compiles with
-    `torch.jit.script` for use without hexrl. Hidden layers are tanh; `head` is "tanh" or
+    Its layers are `nn.Linear` (the usual state-dict keys) computed with `linear` and
+    `hexrl.portable.tanh`, so it is bitwise equal to the same parameters evaluated in an `MLP`
+    population on any CPU, and it compiles with `torch.jit.script` for use without hexrl (tanh's
+    table is a buffer, outside the state dict). Hidden layers are tanh; `head` is "tanh" or
     "linear" (see `HEADS`).
 
     With `exact=False` the layers are computed as matrix products (`torch.nn.functional.linear`,
@@ -69,6 +76,7 @@ class MLPPolicy(nn.Module):
         self.layers = nn.ModuleList(nn.Linear(i, o) for i, o in itertools.pairwise(sizes))
         self.head = head
         self.exact = exact
+        self.register_buffer("tanh_table", portable.TANH_TABLE.clone(), persistent=False)
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         single = observation.dim() == 1  # one observation [O], as an unbatched env gives it
@@ -80,7 +88,7 @@ class MLPPolicy(nn.Module):
             else:
                 h = nn.functional.linear(h, layer.weight, layer.bias)
             if k < last or self.head == "tanh":
-                h = torch.tanh(h)
+                h = portable.tanh_from(h, self.tanh_table) if self.exact else torch.tanh(h)
         return h.squeeze(0) if single else h
 
     def to_sequential(self) -> nn.Sequential:
@@ -151,6 +159,8 @@ class MLP:
         Returns:
             `[P, B, A]` float32 actions, in (-1, 1) with the tanh head.
         """
+        if params.device.type == "cpu" and observation.device.type == "cpu":
+            return self._numpy_forward(params, observation)
         h, at = observation, 0
         for k, (i, o) in enumerate(self.layers):
             weight = params[:, at : at + i * o].view(-1, o, i)
@@ -158,8 +168,36 @@ class MLP:
             at += i * o + o
             h = linear(h, weight, bias)
             if k < len(self.layers) - 1 or self.head == "tanh":
-                h = torch.tanh(h)
+                h = portable.tanh(h)
         return h
+
+    def _numpy_forward(self, params: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+        """`__call__` on the CPU: `linear` and `portable.tanh`'s operations, one for one, in
+        numpy, laid out `[features, P, B]` so that every operation runs along the population.
+
+        Written apart because a torch call costs about 4 microseconds here and numpy's about
+        1, and a step of a population is dozens of small operations: this runs the closed-loop
+        [4, 5] net over 200 policies about 3 times faster than the torch operations. The
+        results are the same bits (`tests/test_policies.py`).
+        """
+        p = params.shape[0]
+        flat = params.detach().numpy()
+        h = observation.detach().numpy().transpose(2, 0, 1).astype(np.float64)  # [O, P, B]
+        at = 0
+        for k, (i, o) in enumerate(self.layers):
+            weight = flat[:, at : at + i * o].reshape(p, o, i).transpose(2, 1, 0)  # [I, O, P]
+            bias = flat[:, at + i * o : at + i * o + o].T.astype(np.float64)  # [O, P]
+            at += i * o + o
+            products = h[:, None] * weight.astype(np.float64)[..., None]  # [I, O, P, B]
+            out = np.repeat(bias[..., None], products.shape[-1], axis=-1)  # [O, P, B]
+            for j in range(i):
+                out += products[j]
+            h = out.astype(np.float32)
+            if k < len(self.layers) - 1 or self.head == "tanh":
+                h = portable.tanh_numpy(h)
+            if k < len(self.layers) - 1:
+                h = h.astype(np.float64)
+        return torch.from_numpy(np.ascontiguousarray(h.transpose(1, 2, 0)))
 
     def module(self, params: torch.Tensor) -> MLPPolicy:
         """The policy with parameters `[n]` as a module, bitwise equal to its population row.

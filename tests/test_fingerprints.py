@@ -1,59 +1,83 @@
-"""Short hexapod runs through the configs, against numbers recorded before the task contract:
-the contract, the collector-driven evaluation and the algorithm registry changed how the code
-is laid out, not one bit of what a run computes."""
+"""Short hexapod runs compute the recorded bits under every CPU setting this machine can play.
+
+Each setting (torch's `ATEN_CPU_CAPABILITY`, numpy's `NPY_DISABLE_CPU_FEATURES`; see
+`tests/data/fingerprints.py`) runs in its own subprocess, all at once. MAP-Elites, random search
+and the physics must equal the one recorded file bitwise, whichever CPU recorded it; PPO must
+equal its own capability's record bitwise where there is one, and every recorded capability's
+within the stated tolerance.
+"""
 
 from __future__ import annotations
 
-import hashlib
+import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 import torch
 
-from hexrl.builders import build_run
-from hexrl.config import load_config
-from hexrl.trainer import Trainer
+_spec = importlib.util.spec_from_file_location(
+    "fingerprints", Path(__file__).parent / "data" / "fingerprints.py"
+)
+fingerprints = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(fingerprints)
 
-RECORDED = json.loads((Path(__file__).parent / "data" / "hexapod_fingerprints.json").read_text())
-SMALL = ["env.num_threads=1", "log.tensorboard=false", "log.metrics_file=false"]
-SMALL += ["log.progress=false", "evaluation.every=20000", "evaluation.episodes=2"]
-ME = ["total_frames=40000", "algorithm.batch_size=20"]
-PPO = ["total_frames=4096", "env.num_envs=8", "algorithm.frames_per_batch=2048"]
-PPO += ["algorithm.num_minibatches=4", "algorithm.num_epochs=2"]
-# The path from before staggered starts and the compiled loss (which the closed-loop config
-# now turns on): the lean collection policy and the loss loop change no bit of it.
-PPO += ["algorithm.staggered_starts=false", "algorithm.compile=false"]
-CASES = {
-    "me_open": ("map_elites/open_loop.yaml", [*ME, "env.num_envs=20"]),
-    "me_closed": ("map_elites/closed_loop.yaml", [*ME, "env.num_envs=20"]),
-    # 16 envs for 20 offspring: the second batch of each generation is padded.
-    "me_closed_pad": ("map_elites/closed_loop.yaml", [*ME, "env.num_envs=16"]),
-    "rs_closed": (
-        "random_search/closed_loop.yaml",
-        ["total_frames=20000", "env.num_envs=10", "algorithm.population_size=20"],
-    ),
-    "ppo_closed": ("ppo/closed_loop.yaml", PPO),
-    "ppo_open": ("ppo/open_loop.yaml", PPO),
-}
-CONFIGS = Path(__file__).parents[1] / "configs"
+RECORDED = json.loads(fingerprints.RECORDED.read_text())
 
 
-def _digest(x: torch.Tensor) -> str:
-    return hashlib.sha256(x.detach().contiguous().numpy().tobytes()).hexdigest()[:16]
+def _close(a: object, b: object, rel: float, abs: float) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return a == pytest.approx(b, rel=rel, abs=abs)
+    return a == b
+
+
+@pytest.fixture(scope="module")
+def runs() -> list[dict]:
+    return fingerprints.collect(fingerprints.cpu_settings())
+
+
+def test_every_capability_up_to_the_machines_and_both_numpy_settings_are_played():
+    settings = fingerprints.cpu_settings()
+    best = torch.backends.cpu.get_cpu_capability()
+    expected = {"AVX2": {"default", "avx2"}, "AVX512": {"default", "avx2", "avx512"}}
+    assert {s["ATEN_CPU_CAPABILITY"] for s in settings} == expected.get(best, {"default"})
+    assert any("NPY_DISABLE_CPU_FEATURES" not in s for s in settings)
+    found = fingerprints.settings()["numpy_simd"]
+    if found:
+        assert {"NPY_DISABLE_CPU_FEATURES": ",".join(found)}.items() <= max(
+            settings, key=lambda s: len(s.get("NPY_DISABLE_CPU_FEATURES", ""))
+        ).items()
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_a_short_run_computes_what_it_did_before_the_task_contract(case):
-    path, overrides = CASES[case]
-    config = load_config(CONFIGS / path, [*overrides, *SMALL])
-    algorithm, hooks = build_run(config)
-    hooks = [hook for hook in hooks if type(hook).__name__ == "Evaluation"]
-    metrics = Trainer(algorithm, config.total_frames, hooks=hooks, seed=config.seed).train()
-    record = {k: v for k, v in metrics.items() if not k.startswith("time/")}
-    policy = algorithm.policy()
-    record["policy"] = _digest(torch.nn.utils.parameters_to_vector(policy.parameters()))
-    if hasattr(algorithm, "archive"):
-        record["archive"] = _digest(algorithm.archive.params)
-    assert record == RECORDED[case]
+def test_map_elites_random_search_and_the_physics_are_the_recorded_bits_on_every_setting(runs):
+    for run in runs:
+        where = run["settings"]["env"]
+        # the subprocess ran as asked: torch's kernels and numpy's targets
+        assert run["settings"]["capability"].lower() == where["ATEN_CPU_CAPABILITY"]
+        if "NPY_DISABLE_CPU_FEATURES" in where:
+            off = where["NPY_DISABLE_CPU_FEATURES"].split(",")
+            assert not set(off) & set(run["settings"]["numpy_simd"])
+        assert run["physics"] == RECORDED["physics"], where
+        for case, recorded in RECORDED["bitwise"].items():
+            assert run["cases"][case] == recorded, (case, where)
+
+
+@pytest.mark.slow
+def test_ppo_is_bitwise_on_a_recorded_capability_and_close_across_them(runs):
+    tolerance = RECORDED["ppo_tolerance"]
+    for run in runs:
+        capability = run["settings"]["capability"]
+        for case in fingerprints.PPO_CASES:
+            mine = run["cases"][case]
+            if capability in RECORDED["ppo"]:
+                assert mine == RECORDED["ppo"][capability][case], (case, capability)
+            for other, entry in RECORDED["ppo"].items():
+                theirs = entry[case]
+                assert mine.keys() == theirs.keys()
+                far = {
+                    k: (mine[k], theirs[k])
+                    for k in mine
+                    if k != "policy" and not _close(mine[k], theirs[k], **tolerance)
+                }
+                assert not far, (case, capability, other, far)

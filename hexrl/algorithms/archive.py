@@ -6,6 +6,7 @@ from typing import Any
 
 import torch
 
+from hexrl import portable
 from hexrl._checks import check_positive_int
 
 
@@ -183,7 +184,7 @@ class GridArchive:
     @property
     def qd_score(self) -> float:
         """Sum over filled cells of `fitness - qd_offset` (0 when empty)."""
-        return float((self.fitness[self.filled] - self.qd_offset).sum())
+        return portable.total(self.fitness[self.filled] - self.qd_offset)
 
     @property
     def max_fitness(self) -> float:
@@ -193,7 +194,7 @@ class GridArchive:
     @property
     def mean_fitness(self) -> float:
         """The elites' mean fitness; NaN when empty."""
-        return float(self.fitness[self.filled].mean()) if self.num_elites else float("nan")
+        return portable.mean(self.fitness[self.filled])
 
     def count_above(self, threshold: float) -> int:
         """Elites with fitness strictly above `threshold` (e.g. PPO's median distance)."""

@@ -2,12 +2,15 @@
 
 Genes live in [0, 1], as sferes2's `EvoFloat` keeps them (hexapod-facts §6.1); a policy's
 parameters are the genes mapped affinely to [-r, r]. Every operator takes the generator it
-draws from, so a run is reproducible, and clips its result back into [0, 1].
+draws from, so a run is reproducible, and clips its result back into [0, 1]. Powers and
+normal draws come from `hexrl.portable`, so a run is the same on every CPU.
 """
 
 from __future__ import annotations
 
 import torch
+
+from hexrl import portable
 
 
 def _check_rate(rate: float) -> None:
@@ -43,7 +46,9 @@ def polynomial_mutation(
     mutate = torch.rand(genes.shape, generator=generator) < rate
     r = torch.rand(genes.shape, generator=generator)
     power = 1.0 / (eta + 1.0)
-    delta = torch.where(r < 0.5, (2 * r) ** power - 1, 1 - (2 * (1 - r)) ** power)
+    below = portable.power(2 * r, power) - 1
+    above = 1 - portable.power(2 * (1 - r), power)
+    delta = torch.where(r < 0.5, below, above)
     return (genes + mutate * delta).clamp(0.0, 1.0)
 
 
@@ -62,7 +67,7 @@ def gaussian_mutation(
     if not sigma >= 0:
         raise ValueError(f"sigma must be >= 0, got {sigma}")
     mutate = torch.rand(genes.shape, generator=generator) < rate
-    noise = torch.randn(genes.shape, generator=generator) * sigma
+    noise = portable.randn(*genes.shape, generator=generator) * sigma
     return (genes + mutate * noise).clamp(0.0, 1.0)
 
 
@@ -99,6 +104,6 @@ def iso_line(
         )
     if not (sigma_iso >= 0 and sigma_line >= 0):
         raise ValueError(f"sigmas must be >= 0, got sigma_iso={sigma_iso}, sigma_line={sigma_line}")
-    iso = torch.randn(genes.shape, generator=generator) * sigma_iso
-    line = torch.randn(genes.shape[0], 1, generator=generator) * sigma_line
+    iso = portable.randn(*genes.shape, generator=generator) * sigma_iso
+    line = portable.randn(genes.shape[0], 1, generator=generator) * sigma_line
     return (genes + iso + line * (other - genes)).clamp(0.0, 1.0)

@@ -31,16 +31,17 @@ from torchrl.collectors import Collector
 from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer, Unbounded
 from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
 from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
-from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
+from torchrl.modules import ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from hexrl import portable
 from hexrl._checks import at_least, check_choice, check_hidden
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
 from hexrl.algorithms._compile import compile_update
 from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
 from hexrl.algorithms._loop_collector import LoopCollector
-from hexrl.algorithms._sampler import GaussianSampler
+from hexrl.algorithms._sampler import GaussianSampler, PortableNormal
 from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
 from hexrl.algorithms.base import Algorithm
 from hexrl.envs.contract import is_task_env
@@ -243,7 +244,7 @@ class PPO(Algorithm):
         self.actor = ProbabilisticActor(
             TensorDictModule(net, ["observation"], ["loc", "scale"]),
             in_keys=["loc", "scale"],
-            distribution_class=IndependentNormal,
+            distribution_class=PortableNormal,
             return_log_prob=True,
         )
         self.critic = ValueOperator(self.value, in_keys=["observation"])
@@ -290,7 +291,8 @@ class PPO(Algorithm):
 
     def _init_weights(self, seed: int | None) -> None:
         """PPO2's initialisation: orthogonal, gain sqrt(2) on hidden layers, 0.01 on the
-        policy head and 1 on the value head, zero biases, log-std at `log_std_init`."""
+        policy head and 1 on the value head, zero biases, log-std at `log_std_init`. The
+        orthogonal matrices are `hexrl.portable.orthogonal`'s, the same on every CPU."""
         generator = torch.Generator()
         if seed is None:
             generator.seed()
@@ -301,8 +303,7 @@ class PPO(Algorithm):
             for k, linear in enumerate(linears):
                 gain = head_gain if k == len(linears) - 1 else math.sqrt(2)
                 # Drawn on the CPU (the generator's device), then copied to the weights'.
-                weight = torch.empty(linear.weight.shape)
-                nn.init.orthogonal_(weight, gain, generator=generator)
+                weight = portable.orthogonal(*linear.weight.shape, gain, generator=generator)
                 with torch.no_grad():
                     linear.weight.copy_(weight)
                 nn.init.zeros_(linear.bias)
@@ -561,7 +562,7 @@ def _episode_metrics(data: TensorDictBase, fitness: str | None) -> dict[str, flo
     )
     values = data[key].squeeze(-1)[done]
     return {
-        f"train/{name}_mean": float(values.mean()),
+        f"train/{name}_mean": portable.mean(values),
         f"train/{name}_max": float(values.max()),
         "train/episodes": float(done.sum()),
     }

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import nn
 
+from hexrl import portable
 from hexrl._checks import at_least, check_hidden
 from hexrl.algorithms.base import Algorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
@@ -101,7 +102,7 @@ class RandomSearch(Algorithm):
         return {
             f"train/best_{name}": self.best_fitness,
             f"train/{name}_max": float(fitness[best]),
-            f"train/{name}_mean": float(fitness.mean()),
+            f"train/{name}_mean": portable.mean(fitness),
         }
 
     def policy(self, cell: int | None = None) -> nn.Module:

@@ -175,6 +175,7 @@ def test_several_gymnasium_envs_are_one_sync_vector_env():
 def test_a_vector_env_resets_only_the_envs_whose_episode_ended():
     env = hexrl.make_env("gym:CartPole-v1", num_envs=3)  # random actions end episodes apart
     env.set_seed(0)
+    torch.manual_seed(0)  # rollout's random actions come from the global generator
     td = env.rollout(60, break_when_any_done=False)
     done = td["next", "done"].squeeze(-1)
     i, t = done.nonzero()[0].tolist()
