@@ -177,7 +177,7 @@ def collect(runs: list[dict[str, str]]) -> list[dict[str, Any]]:
         out, err = process.communicate()
         if process.returncode != 0:
             raise RuntimeError(f"fingerprints under {env} failed:\n{err[-3000:]}")
-        result = json.loads(out)
+        result = json.loads(out.splitlines()[-1])  # TorchRL logs to stdout before it
         result["settings"]["env"] = env
         results.append(result)
     return results
