@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from torchrl.data import Bounded
 from torchrl.envs import (
@@ -27,6 +27,9 @@ from hexrl.checkpoint import list_checkpoints, write_atomic
 from hexrl.config import EnvConfig, RunConfig, config_from_dict, config_to_dict, config_to_yaml
 from hexrl.envs import LocomotionEnv, get_robot, make_env
 from hexrl.trainer import Trainer
+
+if TYPE_CHECKING:
+    from hexrl.final import FinalRun
 
 
 def build_env(config: EnvConfig, *, seed: int | None = None, **overrides: Any) -> EnvBase:
@@ -154,16 +157,25 @@ def build_run(config: RunConfig | dict[str, Any]) -> tuple[Algorithm, list[hk.Ho
     return build_algorithm(config), build_hooks(config)
 
 
-def load_run(run_dir: str | Path) -> tuple[Algorithm, RunConfig, Path]:
-    """The algorithm of a run's newest readable checkpoint with its state loaded, the run's
-    config and the checkpoint's path (what `hexrl evaluate`, `export` and `render` replay).
+def load_run(run_dir: str | Path) -> tuple[Algorithm | FinalRun, RunConfig, Path]:
+    """What `hexrl evaluate`, `export` and `render` replay: the algorithm of a run's newest
+    readable checkpoint with its state loaded, or, for a run kept without checkpoints (a
+    committed study's), its `final.pt` (`hexrl.final.FinalRun`); the run's config; and the
+    file's path.
 
     Raises:
-        CheckpointError: the run has no readable checkpoint.
-        ValueError: the checkpoint has no config (a run composed in Python).
+        CheckpointError: the run has neither a readable checkpoint nor a `final.pt`.
+        ValueError: the file has no config (a run composed in Python).
     """
     from hexrl import checkpoint
+    from hexrl.final import FINAL, FinalRun
 
+    final = Path(run_dir) / FINAL
+    if final.is_file() and not checkpoint.list_checkpoints(run_dir):
+        run = FinalRun(final)
+        if run.config is None:
+            raise ValueError(f"{final} has no config (the run was composed in Python)")
+        return run, config_from_dict(run.config, source=str(final)), final
     path, payload = checkpoint.load_latest(run_dir)
     if payload["config"] is None:
         raise ValueError(f"{path} has no config (the run was composed in Python)")

@@ -156,7 +156,9 @@ def export(args: argparse.Namespace) -> int:
     policy = algorithm.policy(args.cell)
     suffix = ".pt" if args.format == "torchscript" else ".state_dict.pt"
     output = Path(args.output or Path(args.run_dir) / f"policy{suffix}")
-    observation = getattr(algorithm.env, "observation_name", "observation")
+    observation = getattr(algorithm, "observation_name", None) or getattr(
+        algorithm.env, "observation_name", "observation"
+    )
     drives = {} if config.env.is_gym else {"robot": config.env.name}
     drives |= {} if config.env.is_gym else {"controller": config.env.controller}
     print(export_policy(policy, output, format=args.format, observation=observation, env=drives))
@@ -265,7 +267,7 @@ def report(args: argparse.Namespace) -> int:
     from hexrl.study.report import write_all
 
     spec, plan = read_study_dir(Path(args.study_dir))
-    write_all(spec, Path(args.study_dir), plan)
+    write_all(spec, Path(args.study_dir), plan, force=args.force)
     print(Path(args.study_dir) / "report.md")
     return 0
 
@@ -381,6 +383,8 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=study)
     p = commands.add_parser("report", help="rewrite a study's statistics, figures and report")
     p.add_argument("study_dir", help="the study's directory")
+    p.add_argument("--force", action="store_true", help="write even if results.csv then loses "
+                   "runs whose directories are gone (by default that is refused)")  # fmt: skip
     p.set_defaults(run=report)
     p = commands.add_parser(
         "compare",

@@ -1,33 +1,38 @@
-"""Exact resume after `kill -9` in the middle of a step, from the command line."""
+"""Exact resume after `kill -9` in the middle of a step, from the command line: the run stops
+halfway through its third step (`tests/data/paused_search.py`) and is killed there."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
-import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from hexrl import checkpoint
 from hexrl.builders import build_trainer
 from hexrl.config import load_config
+from tests._state import assert_same_state
 
 # Closed loop with reset noise, so the env's noise streams must survive the resume too.
 CONFIG = """
+plugins: [paused_search]
 seed: 5
 total_frames: 7992             # 6 steps of 4 policies x 333 frames
 env: {controller: closed_loop, num_envs: 4}
-algorithm: {name: random_search, hidden: [2], population_size: 4}
+algorithm: {name: paused_search, hidden: [2], population_size: 4}
 checkpoint: {every: 2664, keep: 2}     # every 2 steps
 evaluation: {every: 2664, episodes: 2}
 log: {progress: false}
 """
 STEP = 4 * 333
+PLUGIN = Path(__file__).parent / "data" / "paused_search.py"
 
 
 def _records(run_dir):
@@ -50,21 +55,26 @@ def _curve(run_dir, tag):
 
 
 @pytest.mark.slow
-def test_kill_9_mid_step_then_resume_equals_the_uninterrupted_run(tmp_path):
+def test_kill_9_mid_step_then_resume_equals_the_uninterrupted_run(tmp_path, monkeypatch):
+    shutil.copy(PLUGIN, tmp_path / "paused_search.py")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), *sys.path]))
     config_file = tmp_path / "run.yaml"
     config_file.write_text(CONFIG)
     straight_dir, killed_dir = tmp_path / "straight", tmp_path / "killed"
     straight = build_trainer(load_config(config_file, [f"run_dir={straight_dir}"]))
     straight.train()
 
+    paused = tmp_path / "paused"
     command = [sys.executable, "-m", "hexrl", "train", str(config_file), f"run_dir={killed_dir}"]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    # The kill follows the point the run reports: its first checkpoint (after step 2), which
-    # it writes atomically and then goes straight into step 3 (about a second long).
-    deadline = time.monotonic() + 120
-    while not checkpoint.list_checkpoints(killed_dir) and time.monotonic() < deadline:
-        time.sleep(0.002)
-    assert process.poll() is None, "the run ended before it could be killed"
+    command += [f"algorithm.pause_at={2 * STEP}", f"algorithm.pause_file={paused}"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # It stops halfway through step 3 (after the checkpoint of step 2) and says so in a file.
+    deadline = time.monotonic() + 300
+    while not paused.exists():
+        assert process.poll() is None, process.stderr.read()[-3000:]
+        assert time.monotonic() < deadline, "the run never reached step 3"
+        time.sleep(0.01)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     killed_at = int(
@@ -82,10 +92,13 @@ def test_kill_9_mid_step_then_resume_equals_the_uninterrupted_run(tmp_path):
     assert "resuming" in resumed.stderr and "7,992 frames" in resumed.stdout
 
     _, final = checkpoint.load_latest(killed_dir)
-    state = straight.algorithm.state_dict()
-    assert final["frames"] == straight.frames
-    assert torch.equal(final["algorithm"]["best_params"], state["best_params"])
-    assert final["algorithm"]["best_fitness"] == state["best_fitness"]
+    _, expected = checkpoint.load_latest(straight_dir)
+    assert final["frames"] == straight.frames == expected["frames"]
+    # Every entry of the two final checkpoints (the config names its own run directory).
+    for config in (final.pop("config"), expected.pop("config")):
+        config["run_dir"] = None
+        config["algorithm"].update(pause_at=-1, pause_file="")
+    assert_same_state(final, expected)
     assert _records(killed_dir) == _records(straight_dir)
     for tag in ("train/best_distance", "eval/distance"):
         curve = _curve(killed_dir, tag)

@@ -10,6 +10,7 @@ import torch
 
 import hexrl
 from hexrl.hooks import Checkpoint, Hook
+from tests._state import assert_same_state
 
 FRAMES_PER_STEP = 4 * 333  # make_search's default: 4 policies of one episode each
 
@@ -109,8 +110,7 @@ def test_resume_after_an_interruption_equals_an_uninterrupted_run(
     assert resumed.frames == every and resumed.iteration == 2
     resumed.train()
     assert resumed.frames == total
-    assert torch.equal(resumed_search.best_params, straight.best_params)
-    assert resumed_search.best_fitness == straight.best_fitness
+    assert_same_state(resumed_search.state_dict(), straight.state_dict())
 
 
 def test_a_step_that_spends_no_frames_is_an_error(make_search):

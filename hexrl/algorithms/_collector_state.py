@@ -1,9 +1,10 @@
 """The one place that reads and writes TorchRL `Collector` state TorchRL does not expose.
 
 A bitwise resume of PPO needs the collector's carrier (the envs' current step: observations,
-episode returns, done flags), which `Collector.state_dict` leaves out, and its frame and
-iteration counters. They are private attributes (`_carrier`, `_frames`, `_iter`) in TorchRL
-0.14; `check_internals` fails loudly, naming TorchRL's version, if a release renames them.
+episode returns, done flags, trajectory ids), which `Collector.state_dict` leaves out, its
+frame and iteration counters, and its trajectory-id counter (the next id it hands out). They
+are private attributes (`_carrier`, `_frames`, `_iter`, `_traj_pool`) in TorchRL 0.14;
+`check_internals` fails loudly, naming TorchRL's version, if a release renames them.
 """
 
 from __future__ import annotations
@@ -12,8 +13,14 @@ from typing import Any
 
 import torchrl
 from tensordict import TensorDict, TensorDictBase
+from torchrl.collectors.utils import _TrajectoryPool
 
-_INTERNALS = {"_carrier": TensorDictBase, "_frames": int, "_iter": int}
+_INTERNALS = {
+    "_carrier": TensorDictBase,
+    "_frames": int,
+    "_iter": int,
+    "_traj_pool": _TrajectoryPool,
+}
 
 
 def check_internals(collector: Any) -> None:
@@ -37,6 +44,7 @@ def collector_state(collector: Any) -> dict[str, Any]:
         "iter": collector._iter,
         "carrier": collector._carrier.clone().to_dict(),  # a copy: the carrier is live
         "carrier_batch": list(collector._carrier.batch_size),
+        "traj_pool": collector._traj_pool.state_dict(),
     }
 
 
@@ -46,3 +54,5 @@ def load_collector_state(collector: Any, state: dict[str, Any], *, carrier: bool
     collector._frames, collector._iter = state["frames"], state["iter"]
     if carrier:
         collector._carrier = TensorDict(state["carrier"], batch_size=state["carrier_batch"])
+    if "traj_pool" in state:  # checkpoints from before it was saved number afresh
+        collector._traj_pool.load_state_dict(state["traj_pool"])

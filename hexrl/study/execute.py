@@ -7,6 +7,8 @@ lives on disk so that a study killed at any moment continues where it stopped wh
 command runs again:
 
 - `STUDY_DIR/spec.yaml` and `plan.json` (atomic writes): the study and its runs.
+- `RUN_DIR/final.pt` (atomic): its final policy and archive (`hexrl.final`), what a committed
+  study keeps instead of the checkpoints;
 - `RUN_DIR/result.json` (atomic, last): the run finished; it is never run again.
 - `RUN_DIR/checkpoints/`: an unfinished run resumes from its newest readable checkpoint; one
   that died before its first checkpoint starts again in an emptied directory.
@@ -52,6 +54,8 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     from hexrl.builders import build_trainer, resume
+    from hexrl.final import save_final
+    from hexrl.study.machine import machine
 
     planned = Run(**run)
     run_dir = Path(study_dir) / planned.run_dir
@@ -76,6 +80,7 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
     ):
         try:
             metrics = trainer.train()
+            save_final(run_dir, trainer.algorithm, trainer.config)
         finally:
             trainer.algorithm.close()  # collectors' worker processes: Ray reuses this one
     ended = time.time()
@@ -90,6 +95,7 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
         "session_seconds": ended - started,
         "metrics": metrics,
         "pid": os.getpid(),
+        "machine": machine(),
     }
     write_atomic(result_path, lambda f: f.write(json.dumps(result, indent=1).encode()))
     return result
@@ -107,7 +113,10 @@ def check_base_configs(study_dir: Path, plan: Plan) -> None:
             r.base_config
             for r in plan.runs
             if not is_finished(study_dir, r)
-            and (not Path(r.base_config).is_file() or file_sha256(r.base_config) != r.base_sha256)
+            and (
+                not r.base_path(study_dir).is_file()
+                or file_sha256(r.base_path(study_dir)) != r.base_sha256
+            )
         }
     )
     if changed:

@@ -105,16 +105,22 @@ def search_boxes(stats: dict[str, Any], labels: dict[str, str]) -> Figure | None
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
-    """Writes `stem.png` and `stem.svg`, atomically."""
+    """Writes `stem.png` and `stem.svg`, atomically, the same bytes each time for the same
+    figure: no date in the SVG, and its element ids salted with a constant (matplotlib salts
+    them with a random UUID by default)."""
+    import matplotlib
+
     paths = []
-    for suffix, options in ((".png", {"dpi": 120}), (".svg", {})):
+    svg = {"metadata": {"Date": None}}
+    for suffix, options in ((".png", {"dpi": 120}), (".svg", svg)):
         path = stem.with_suffix(suffix)
-        write_atomic(
-            path,
-            lambda f, fmt=suffix[1:], o=options: fig.savefig(
-                f, format=fmt, bbox_inches="tight", **o
-            ),
-        )
+        with matplotlib.rc_context({"svg.hashsalt": "hexrl"}):
+            write_atomic(
+                path,
+                lambda f, fmt=suffix[1:], o=options: fig.savefig(
+                    f, format=fmt, bbox_inches="tight", **o
+                ),
+            )
         paths.append(path)
     return paths
 

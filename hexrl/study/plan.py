@@ -11,6 +11,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from hexrl._packaged import CONFIG_DIR, find_config
 from hexrl.config import ConfigError, RunConfig, load_config
 from hexrl.study.spec import SearchParam, StudySpec
 
@@ -42,6 +44,8 @@ class Run:
     threads: int
     run_dir: str = ""
     base_config: str = ""
+    """The base run config: a packaged config's name, or a path relative to the study
+    directory (`config_reference`), so the plan holds no machine's absolute paths."""
     base_sha256: str = ""
     """The base config file's hash when planned: a restart refuses an edited one."""
 
@@ -53,11 +57,30 @@ class Run:
     def id(self) -> str:
         return self.run_dir
 
+    def base_path(self, study_dir: Path) -> Path:
+        """The base config's file (`resolve_config`)."""
+        return resolve_config(self.base_config, study_dir)
+
     def config(self, study_dir: Path) -> RunConfig:
         """The run's validated config, writing into `study_dir / run_dir`."""
         return load_config(
-            self.base_config, [*self.overrides, f"run_dir={study_dir / self.run_dir}"]
+            self.base_path(study_dir), [*self.overrides, f"run_dir={study_dir / self.run_dir}"]
         )
+
+
+def config_reference(path: Path, study_dir: Path) -> str:
+    """How a plan names a base config: a packaged config by its name ("ppo/open_loop"), any
+    other file by its path relative to the study directory."""
+    path = Path(path).resolve()
+    if path.is_relative_to(CONFIG_DIR):
+        return path.relative_to(CONFIG_DIR).with_suffix("").as_posix()
+    return os.path.relpath(path, Path(study_dir).resolve())
+
+
+def resolve_config(reference: str, study_dir: Path) -> Path:
+    """The file a plan's `base_config` names: relative to the study directory, else the
+    packaged config of that name (an absolute path, as older plans hold, is itself)."""
+    return find_config(reference, relative_to=Path(study_dir)) or Path(study_dir) / reference
 
 
 @dataclass
@@ -187,6 +210,7 @@ def _make_run(
     ]
     base = str(spec.base_config(algorithm))
     sha256 = file_sha256(base)
+    reference = config_reference(Path(base), spec.resolved_dir())
     # The seed (seed_base + k, never negative) changes no check: the seed's replications share one.
     unseeded = tuple(o for o in overrides if not o.startswith("seed="))
     probe = _probe(base, sha256, unseeded)
@@ -224,7 +248,7 @@ def _make_run(
         seed,
         total,
         budget.threads_per_run,
-        base_config=base,
+        base_config=reference,
         base_sha256=sha256,
     )
     return run

@@ -1,21 +1,21 @@
 """A study's outputs: `results.csv`, `stats.json`, `figures/` and `report.md`.
 
 `write_all` makes them all from the run directories, so `hexrl report STUDY_DIR` can redo
-them at any time (after a study finished, or on the finished runs of one still going).
+them at any time (after a study finished, or on the finished runs of one still going). It
+never drops a run that `results.csv` holds: a study whose run directories are gone (a copy
+without them) is refused, not rewritten with less, unless it is told to (`force`).
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import math
-import os
-import platform
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 from hexrl.checkpoint import write_atomic
-from hexrl.study import figures
+from hexrl.study import figures, machine
 from hexrl.study.plan import Plan
 from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
@@ -24,9 +24,25 @@ from hexrl.study.stats import study_stats
 ALPHA = 0.05
 
 
-def write_all(spec: StudySpec, study_dir: Path, plan: Plan) -> dict[str, Any]:
-    """Writes results.csv, stats.json, the figures and report.md; returns the statistics."""
+def write_all(
+    spec: StudySpec, study_dir: Path, plan: Plan, *, force: bool = False
+) -> dict[str, Any]:
+    """Writes results.csv, stats.json, the figures and report.md; returns the statistics.
+
+    Raises:
+        StudyError: `results.csv` holds runs whose directories no longer give their metrics
+            (nothing is written), unless `force`.
+    """
     records = read_study(spec, study_dir, plan)
+    lost = runs_lost(study_dir, records)
+    if lost and not force:
+        from hexrl.study.execute import StudyError
+
+        raise StudyError(
+            f"{study_dir}: results.csv holds {len(lost)} runs whose directories have no "
+            f"metrics.jsonl (the first: {lost[0]}); rewriting it would lose them, so nothing "
+            "was written. Restore the run directories, or pass --force to report on what is left"
+        )
     write_results_csv(study_dir / "results.csv", records)
     stats = study_stats(spec, records, plan.selected)
     text = json.dumps(stats, indent=1, sort_keys=True)
@@ -54,17 +70,33 @@ def write_all(spec: StudySpec, study_dir: Path, plan: Plan) -> dict[str, Any]:
     return stats
 
 
+def runs_lost(study_dir: Path, records: list[RunRecord]) -> list[str]:
+    """The runs (`phase/algorithm/config/seedN`) `results.csv` holds rows of that `records`
+    (read from the run directories) would not write again."""
+    path = study_dir / "results.csv"
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        held = {
+            f"{r['phase']}/{r['algorithm']}/{r['config_id']}/seed{r['seed']}"
+            for r in csv.DictReader(f)
+        }
+    kept = {r.run.run_dir for r in records if r.series}
+    return sorted(held - kept)
+
+
 def median_archive(
     spec: StudySpec, stats: dict[str, Any], records: list[RunRecord], study_dir: Path
 ):
     """The archive picture of the final phase's median MAP-Elites run (by the paper's metric
-    at the horizon; the lower of the two middle runs for an even n), from its newest
-    checkpoint; None without one."""
+    at the horizon; the lower of the two middle runs for an even n), from its `final.pt`
+    (or, for a study from before it, its newest checkpoint); None without either."""
     import torch
 
     from hexrl.algorithms import GridArchive
     from hexrl.algorithms.picture import archive_figure
     from hexrl.checkpoint import load_latest
+    from hexrl.final import FINAL, FinalRun
 
     entry = stats["phases"]["final"]["algorithms"].get("map_elites")
     if entry is None or "paper" not in entry["views"]:
@@ -83,17 +115,21 @@ def median_archive(
         return None
     runs.sort(key=lambda r: (r.value_at(metric, horizon), r.run.seed))
     median = runs[(len(runs) - 1) // 2]
-    _, payload = load_latest(study_dir / median.run.run_dir)
-    state = payload["algorithm"]["archive"]
-    bins = payload["config"]["algorithm"]["bins"]
-    archive = GridArchive(
-        num_params=state["params"].shape[1],
-        bins=bins,
-        descriptor_dim=round(math.log(state["params"].shape[0], bins)),
-    )
-    archive.load_state_dict(
-        {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
-    )
+    run_dir = study_dir / median.run.run_dir
+    if (run_dir / FINAL).is_file():  # what a committed study keeps
+        archive = FinalRun(run_dir / FINAL).archive
+    else:  # a study from before final.pt: its newest checkpoint
+        _, payload = load_latest(run_dir)
+        state = payload["algorithm"]["archive"]
+        bins = payload["config"]["algorithm"]["bins"]
+        archive = GridArchive(
+            num_params=state["params"].shape[1],
+            bins=bins,
+            descriptor_dim=round(math.log(state["params"].shape[0], bins)),
+        )
+        archive.load_state_dict(
+            {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
+        )
     title = (
         f"median MAP-Elites run (seed {median.run.seed}): {archive.num_elites} elites, "
         f"best {archive.max_fitness:.2f} m at {median.last_frames / 1e6:.2f}M frames"
@@ -441,27 +477,13 @@ def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
 
 def _environment_lines(spec: StudySpec, records: list[RunRecord]) -> list[str]:
     seeds = sorted({r.run.seed for r in records})
-    packages = []
-    for name in ("hexrl", "torch", "torchrl", "tensordict", "mujoco", "ray", "scipy", "numpy"):
-        try:
-            packages.append(f"{name} {version(name)}")
-        except PackageNotFoundError:
-            packages.append(f"{name} not installed")
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    finished = [r.result for r in records if r.result is not None]
     return [
         "## Seeds, versions, hardware",
         "",
         f"- Study seed {spec.seed}; run seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} distinct)."
         if seeds
         else "- No runs.",
-        f"- {', '.join(packages)}; Python {platform.python_version()}.",
-        f"- {cpu}, {os.cpu_count()} cores seen by the report's process; {platform.platform()}.",
+        *machine.describe([r.get("machine") for r in finished]),
         "",
     ]

@@ -13,6 +13,7 @@ from hexrl.algorithms import GridArchive, MAPElites, evaluate, evaluate_policy
 from hexrl.algorithms.picture import archive_image, save_archive_figure
 from hexrl.hooks import Checkpoint, Hook
 from hexrl.policies import MLP
+from tests._state import assert_same_state
 
 B = 4  # individuals per generation
 
@@ -81,9 +82,7 @@ def test_resume_through_the_trainer_reproduces_the_archive_bitwise(make_me, tmp_
         first.train()
     resumed = make_me("closed_loop")
     hexrl.Trainer.resume(tmp_path, algorithm=resumed, hooks=[Checkpoint(2 * B * 333)]).train()
-    for key, value in straight.archive.state_dict().items():
-        other = resumed.archive.state_dict()[key]
-        assert torch.equal(value, other) if isinstance(value, torch.Tensor) else value == other
+    assert_same_state(resumed.state_dict(), straight.state_dict())
 
 
 def test_bad_arguments_are_named(make_me):

@@ -16,6 +16,7 @@ from hexrl.builders import build_env
 from hexrl.config import EnvConfig
 from hexrl.hooks import Checkpoint, Hook
 from hexrl.policies import MLP, MLPPolicy, NormalizedPolicy
+from tests._state import assert_same_state
 
 N = 4  # envs, as the make_ppo fixture (tests/conftest.py) builds them
 BATCH = 64  # its frames per iteration: 16 steps of each env
@@ -83,15 +84,7 @@ def test_resume_through_the_trainer_is_bitwise_the_uninterrupted_run(make_ppo, t
     resumed = make_ppo()
     hexrl.Trainer.resume(tmp_path, algorithm=resumed, hooks=[Checkpoint(2 * BATCH)]).train()
     assert resumed.frames == straight.frames == total
-    for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
-        assert torch.equal(a, b)
-    for (key, a), b in zip(
-        straight.train_env.transform.state_dict().items(),
-        resumed.train_env.transform.state_dict().values(),
-        strict=True,
-    ):
-        assert torch.equal(a, b), key
-    assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)
+    assert_same_state(resumed.state_dict(), straight.state_dict())
 
 
 def _truncated_step() -> TensorDict:

@@ -12,6 +12,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 import hexrl
 from hexrl.algorithms import PPO
 from hexrl.hooks import Checkpoint
+from tests._state import assert_same_state
 
 N, BATCH = 4, 64  # the make_ppo fixture's (tests/conftest.py) envs and frames per iteration
 
@@ -135,8 +136,7 @@ def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
     resumed = make()
     again = hexrl.Trainer.resume(tmp_path, algorithm=resumed).train()
     assert _untimed(again) == _untimed(metrics)
-    for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
-        assert torch.equal(a, b)
+    assert_same_state(resumed.state_dict(), straight.state_dict())
     assert straight.stagger.shortening.tolist() == [False] * N  # every first episode ended
     assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)
 

@@ -12,6 +12,7 @@ import hexrl
 from hexrl.algorithms import PPO
 from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
 from hexrl.envs import StaggeredStarts
+from tests._state import assert_same_state
 
 N = 4
 SETTINGS = {"hidden": [5], "num_minibatches": 4, "num_epochs": 2, "log_std_init": 0.5}
@@ -80,10 +81,7 @@ def test_a_run_resumes_bitwise_from_either_collectors_state(saved_by):
     resumed.load_state_dict(state)
     torch.set_rng_state(rng)
     resumed.step()
-    for a, b in zip(straight.loss.parameters(), resumed.loss.parameters(), strict=True):
-        assert torch.equal(a, b)
-    assert torch.equal(straight.env.backend.qpos, resumed.env.backend.qpos)
-    assert torch.equal(straight.collector._observation, resumed.collector._observation)
+    assert_same_state(resumed.state_dict(), straight.state_dict())
 
 
 def test_torchrls_collector_refuses_a_task_collectors_state():

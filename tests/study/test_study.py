@@ -65,16 +65,13 @@ def _token_pids(token: str) -> list[int]:
     return pids
 
 
-def _quiet(study_dir: Path, seconds: float = 2.0, most: float = 30.0) -> None:
-    """Waits until no file in the study directory has changed for `seconds`."""
-    start = time.time()
-    last = None
-    while time.time() - start < most:
-        state = {str(p): p.stat().st_mtime_ns for p in study_dir.rglob("*") if p.is_file()}
-        if state == last:
-            return
-        last = state
-        time.sleep(seconds)
+def _gone(token: str, most: float = 120.0) -> None:
+    """Waits until no process carries the driver's token: then nothing writes to the study
+    directory any more (a killed process's files are closed when it is gone)."""
+    deadline = time.monotonic() + most
+    while _token_pids(token):
+        assert time.monotonic() < deadline, f"processes {_token_pids(token)} outlived the kill"
+        time.sleep(0.05)
 
 
 def test_the_smoke_study_runs_every_phase_into_ordinary_run_directories(smoke, capsys):
@@ -174,7 +171,7 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     for pid in _token_pids(token):
         os.kill(pid, signal.SIGKILL)
     driver.wait()
-    _quiet(study_dir)
+    _gone(token)
     resumed = set(midway())
     assert resumed, "no run was caught between checkpoints"
     finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
