@@ -94,10 +94,12 @@ def test_kill_9_mid_step_then_resume_equals_the_uninterrupted_run(tmp_path, monk
     _, final = checkpoint.load_latest(killed_dir)
     _, expected = checkpoint.load_latest(straight_dir)
     assert final["frames"] == straight.frames == expected["frames"]
-    # Every entry of the two final checkpoints (the config names its own run directory).
-    for config in (final.pop("config"), expected.pop("config")):
-        config["run_dir"] = None
-        config["algorithm"].update(pause_at=-1, pause_file="")
+    # Every entry of the two final checkpoints, but the wall-clock time the runs took and the
+    # config's own run directory and pause.
+    for payload in (final, expected):
+        payload["trainer"].pop("elapsed")
+        payload["config"]["run_dir"] = None
+        payload["config"]["algorithm"].update(pause_at=-1, pause_file="")
     assert_same_state(final, expected)
     assert _records(killed_dir) == _records(straight_dir)
     for tag in ("train/best_distance", "eval/distance"):

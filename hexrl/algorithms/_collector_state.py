@@ -48,10 +48,18 @@ def collector_state(collector: Any) -> dict[str, Any]:
     }
 
 
+def is_torchrl_state(state: dict[str, Any]) -> bool:
+    """Whether `state` is `collector_state`'s (TorchRL's `Collector`: its `iter` is the last
+    batch's index, from 0) rather than a hand-written loop's (`iter` counts batches)."""
+    return "carrier" in state and "by" not in state
+
+
 def load_collector_state(collector: Any, state: dict[str, Any], *, carrier: bool = True) -> None:
     """Restores what `collector_state` returned (the carrier only if `carrier`)."""
     check_internals(collector)
     collector._frames, collector._iter = state["frames"], state["iter"]
+    if not is_torchrl_state(state):  # hexrl's loops count batches; TorchRL indexes the last
+        collector._iter -= 1
     if carrier:
         collector._carrier = TensorDict(state["carrier"], batch_size=state["carrier_batch"])
     if "traj_pool" in state:  # checkpoints from before it was saved number afresh

@@ -25,6 +25,7 @@ from torch import nn
 from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
 from torchrl.envs.transforms import ClipTransform, DoubleToFloat, RewardSum
 
+from hexrl.algorithms._collector_state import is_torchrl_state
 from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 
@@ -144,7 +145,9 @@ class GymCollector(LoopCollector):
         return {"frames": self.frames, "iter": self.iterations}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.frames, self.iterations = state["frames"], state["iter"]
+        """Restores `state_dict()`'s counters, or a TorchRL `Collector`'s (`_collector_state`:
+        its `iter` indexes the last batch, one less than the batches counted)."""
+        self.frames, self.iterations = state["frames"], state["iter"] + is_torchrl_state(state)
 
     def _reset_observation(self, obs: Any, mask: torch.Tensor | None) -> torch.Tensor:
         """The transformed observations of a reset (`mask` `[*B, 1]`: which envs; None: all),

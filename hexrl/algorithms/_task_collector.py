@@ -25,6 +25,7 @@ from tensordict import TensorDict
 from torch import nn
 from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 
+from hexrl.algorithms._collector_state import is_torchrl_state
 from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
 from hexrl.envs.locomotion import LocomotionEnv
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
@@ -113,8 +114,9 @@ class TaskCollector(LoopCollector):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restores what `state_dict` returned, or a TorchRL `Collector`'s state from
-        `hexrl.algorithms._collector_state` (whose carrier holds the same two entries)."""
-        self.frames, self.iterations = state["frames"], state["iter"]
+        `hexrl.algorithms._collector_state` (whose carrier holds the same two entries, and
+        whose `iter` is the last batch's index, from 0: one less than the batches counted)."""
+        self.frames, self.iterations = state["frames"], state["iter"] + is_torchrl_state(state)
         self._observation = state["carrier"]["observation"].clone()
         self._episode_reward = state["carrier"]["episode_reward"].clone()
 

@@ -160,7 +160,8 @@ def study_lock(study_dir: Path):
 
 
 def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
-    """Records the spec in a new study directory, or checks that it is the one recorded.
+    """Records the spec in a new study directory, or checks that it is the one recorded (all
+    of it but the budgets the study does not run).
 
     Raises:
         StudyError: the directory holds another study's spec.
@@ -172,6 +173,11 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
         theirs = yaml.safe_load(path.read_text())
         theirs.pop("study_dir", None)
         theirs.pop("command", None)
+        # The budgets this study does not run plan none of its runs: editing them (a new
+        # smoke size, a budget added) leaves the study the same one.
+        for data in (mine, theirs):
+            budgets = data.get("budgets", {})
+            data["budgets"] = {spec.budget: budgets.get(spec.budget)}
         if theirs != mine:
             differ = sorted(_differences(theirs, mine))
             raise StudyError(

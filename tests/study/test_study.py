@@ -8,6 +8,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -266,3 +267,49 @@ def test_a_restart_stops_the_processes_a_killed_driver_left(tmp_path):
     finally:
         other.kill()
         left.kill()
+
+
+def _outputs(study_dir: Path) -> dict[str, bytes]:
+    names = ["report.md", "stats.json", "results.csv"]
+    names += sorted(str(p.relative_to(study_dir)) for p in (study_dir / "figures").iterdir())
+    return {name: (study_dir / name).read_bytes() for name in names}
+
+
+def _committed_copy(study_dir: Path, to: Path) -> Path:
+    """What a committed study keeps: no checkpoints, TensorBoard logs or driver files."""
+    ignore = shutil.ignore_patterns("checkpoints", "tensorboard", "driver.json", ".lock")
+    return Path(shutil.copytree(study_dir, to, ignore=ignore))
+
+
+def test_a_study_kept_as_committed_reports_the_same_bytes_and_replays(smoke, tmp_path, capsys):
+    kept = _committed_copy(smoke, tmp_path / "kept")
+    assert {p.name for p in kept.rglob("*.pt")} == {"final.pt"}
+    assert len(list(kept.rglob("final.pt"))) == 16
+    assert not list(kept.rglob("checkpoints"))
+    assert main(["report", str(kept)]) == 0
+    assert _outputs(kept) == _outputs(smoke)
+    plan = json.loads((kept / "plan.json").read_text())
+    assert all(not Path(r["base_config"]).is_absolute() for r in plan["runs"])
+    assert {r["base_config"] for r in plan["runs"]} == {
+        "map_elites/open_loop", "ppo/open_loop", "random_search/open_loop"
+    }  # fmt: skip
+    run = next(r for r in plan["runs"] if r["phase"] == "final" and r["algorithm"] == "ppo")
+    assert main(["evaluate", str(kept / run["run_dir"]), "--episodes", "1"]) == 0
+    assert "final.pt" in capsys.readouterr().out
+
+
+def test_a_report_refuses_to_drop_the_runs_results_csv_holds(smoke, tmp_path):
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for name in ("spec.yaml", "plan.json", "results.csv", "stats.json", "report.md"):
+        shutil.copy(smoke / name, bare / name)
+    before = {p.name: p.read_bytes() for p in bare.iterdir()}
+    out = subprocess.run(
+        [sys.executable, "-m", "hexrl", "report", str(bare)], capture_output=True, text=True
+    )
+    assert out.returncode == 2
+    assert "results.csv holds 16 runs whose directories have no metrics.jsonl" in out.stderr
+    assert "nothing was written" in out.stderr and "--force" in out.stderr
+    assert {p.name: p.read_bytes() for p in bare.iterdir()} == before
+    assert main(["report", str(bare), "--force"]) == 0
+    assert len((bare / "results.csv").read_text().splitlines()) == 1  # told to: the header

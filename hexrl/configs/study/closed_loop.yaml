@@ -62,7 +62,8 @@ budgets:
   smoke:
     note: >-
       The whole pipeline at a test's size: populations of 20, PPO batches of 2 Ki frames with
-      2 epochs, 2 sampled configs per searched algorithm. Numbers mean nothing.
+      2 epochs of 4 minibatches (eager: the compiled update has tests of its own),
+      2 sampled configs per searched algorithm. Numbers mean nothing.
     search:
       frames: 20_000
       configs: {map_elites: 2, ppo: 2, random_search: 1}
@@ -73,7 +74,8 @@ budgets:
     overrides:
       map_elites: [algorithm.batch_size=20, env.num_envs=20]
       random_search: [algorithm.population_size=20, env.num_envs=20]
-      ppo: [algorithm.frames_per_batch=2048, env.num_envs=16, algorithm.num_epochs=2]
+      ppo: [algorithm.frames_per_batch=2048, env.num_envs=16, algorithm.num_epochs=2,
+            algorithm.num_minibatches=4, algorithm.compile=false]
   laptop:
     note: >-
       The paper's selected configs (its Table 1) with 10 seeds each at 2 M frames per run
