@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from hexrl._packaged import CONFIG_DIR, find_config
+from hexrl._packaged import CONFIG_DIR, SUFFIXES, find_config
 from hexrl.config import ConfigError, RunConfig, load_config
 from hexrl.study.spec import SearchParam, StudySpec
 
@@ -78,9 +78,12 @@ def config_reference(path: Path, study_dir: Path) -> str:
 
 
 def resolve_config(reference: str, study_dir: Path) -> Path:
-    """The file a plan's `base_config` names: relative to the study directory, else the
-    packaged config of that name (an absolute path, as older plans hold, is itself)."""
-    return find_config(reference, relative_to=Path(study_dir)) or Path(study_dir) / reference
+    """The file a plan's `base_config` names: a path (it ends in `.yaml`) relative to the study
+    directory, taken lexically (the directory need not exist yet; an absolute path, as older
+    plans hold, is itself), or else the packaged config of that name."""
+    if Path(reference).suffix in SUFFIXES or Path(reference).is_absolute():
+        return Path(os.path.normpath(Path(study_dir) / reference))
+    return find_config(reference) or CONFIG_DIR / f"{reference}.yaml"
 
 
 @dataclass

@@ -156,8 +156,14 @@ def test_a_restart_refuses_edited_base_configs(tmp_path):
     from hexrl.study.plan import plan_search
 
     shutil.copytree(SPECS.parent, tmp_path / "configs")
-    spec = load_spec(tmp_path / "configs" / "study" / "open_loop.yaml")
+    spec_file = tmp_path / "configs" / "study" / "open_loop.yaml"
+    spec = load_spec(spec_file, [f"study_dir={tmp_path / 'study'}"])
     plan = plan_search(spec)
+    # A base config outside the package is named relative to the study directory.
+    assert {r.base_config for r in plan.runs} == {
+        "../configs/map_elites/open_loop.yaml", "../configs/ppo/open_loop.yaml",
+        "../configs/random_search/open_loop.yaml",
+    }  # fmt: skip
     check_base_configs(tmp_path / "study", plan)  # as planned: fine
     ppo = tmp_path / "configs" / "ppo" / "open_loop.yaml"
     ppo.write_text(ppo.read_text().replace("learning_rate: 2.7175e-3", "learning_rate: 1.0e-3"))
