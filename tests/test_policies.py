@@ -8,6 +8,7 @@ import pytest
 import torch
 from torch import nn
 
+from hexrl import portable
 from hexrl.envs import EPISODE_STEPS, clock
 from hexrl.policies import MLP, MLPPolicy
 
@@ -83,10 +84,35 @@ def test_a_linear_head_drops_only_the_last_tanh():
     out = mlp(params, obs)
     assert out.abs().max() > 1  # not squashed
     tanh = MLP(18, 18, [4, 5])(params, obs)
-    assert torch.equal(tanh, torch.tanh(out))  # the same layers, the tanh head on top
+    assert torch.equal(tanh, portable.tanh(out))  # the same layers, the tanh head on top
     policy = mlp.module(params[1])
     assert torch.equal(policy(obs[1]), out[1])  # bitwise, as for the tanh head
     torch.testing.assert_close(policy.to_sequential()(obs[1]), out[1])
     assert repr(mlp) == "MLP(18, 18, [4, 5], head='linear')"
     with pytest.raises(ValueError, match=r"head must be one of \['tanh', 'linear'\], got 'relu'"):
         MLP(18, 18, [4], head="relu")
+
+
+@pytest.mark.parametrize(
+    ("observation_dim", "hidden", "head"),
+    [(18, [4, 5], "tanh"), (1, [4, 4], "tanh"), (3, [6], "linear")],
+)
+def test_the_numpy_population_pass_is_the_torch_pass_bit_for_bit(observation_dim, hidden, head):
+    """On the CPU a population runs in numpy (`MLP._numpy_forward`); the torch operations
+    (`linear`, `portable.tanh`: the module's, and a GPU's) give the same bits."""
+    from hexrl.policies import linear
+
+    mlp = MLP(observation_dim, 18, hidden, head=head)
+    g = torch.Generator().manual_seed(3)
+    for p, b in [(200, 1), (7, 333), (1, 1)]:
+        params = torch.randn(p, mlp.num_params, generator=g) * 2
+        observation = torch.randn(p, b, observation_dim, generator=g) * 2
+        h, at = observation, 0
+        for k, (i, o) in enumerate(mlp.layers):
+            weight = params[:, at : at + i * o].view(-1, o, i)
+            bias = params[:, at + i * o : at + i * o + o]
+            at += i * o + o
+            h = linear(h, weight, bias)
+            if k < len(mlp.layers) - 1 or head == "tanh":
+                h = portable.tanh(h)
+        assert torch.equal(mlp(params, observation), h), (p, b)
