@@ -25,6 +25,9 @@ from torch import nn
 from hexrl import portable
 from hexrl._checks import check_choice, check_positive_int
 
+_BLOCK = 4096
+"""(policy, step) pairs `MLP` computes at once on the CPU."""
+
 HEADS = ("tanh", "linear")
 """What follows the last linear layer: tanh (actions in (-1, 1), MAP-Elites' and random
 search's nets) or nothing (PPO's Gaussian mean, clipped by the env, as in the paper)."""
@@ -160,7 +163,17 @@ class MLP:
             `[P, B, A]` float32 actions, in (-1, 1) with the tanh head.
         """
         if params.device.type == "cpu" and observation.device.type == "cpu":
-            return self._numpy_forward(params, observation)
+            # Blocks of about _BLOCK (policy, step) pairs keep numpy's temporaries in the
+            # cache (whole open-loop episodes are P x 333 pairs); each element is computed
+            # alone, so the blocks change no bit.
+            p, b = observation.shape[0], observation.shape[1]
+            step = max(1, _BLOCK // max(p, 1))
+            if b <= step:
+                return self._numpy_forward(params, observation)
+            blocks = [
+                self._numpy_forward(params, observation[:, s : s + step]) for s in range(0, b, step)
+            ]
+            return torch.cat(blocks, dim=1)
         h, at = observation, 0
         for k, (i, o) in enumerate(self.layers):
             weight = params[:, at : at + i * o].view(-1, o, i)

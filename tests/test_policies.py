@@ -104,7 +104,7 @@ def test_the_numpy_population_pass_is_the_torch_pass_bit_for_bit(observation_dim
 
     mlp = MLP(observation_dim, 18, hidden, head=head)
     g = torch.Generator().manual_seed(3)
-    for p, b in [(200, 1), (7, 333), (1, 1)]:
+    for p, b in [(200, 1), (7, 333), (1, 1), (200, 333)]:  # the last in blocks
         params = torch.randn(p, mlp.num_params, generator=g) * 2
         observation = torch.randn(p, b, observation_dim, generator=g) * 2
         h, at = observation, 0
