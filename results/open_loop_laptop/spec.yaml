@@ -181,7 +181,7 @@ budgets:
       select: best
       top: 1
       replications: 2
-    log_every: 10000
+    log_every: 13320
     checkpoint_every: 10000
     threads_per_run: 1
     overrides:
@@ -230,10 +230,11 @@ budgets:
       select: best
       top: 4
       replications: 20
-    log_every: 5000000
+    log_every: 4995000
     checkpoint_every: 10000000
     threads_per_run: 1
     overrides: {}
-    note: "The paper's counts (\xA74.1). About 1.3 years of this 2-core machine."
-study_dir: /work/studies/open_loop_laptop
-command: hexrl study configs/study/open_loop.yaml budget=laptop study_dir=/work/studies/open_loop_laptop
+    note: "The paper's counts (\xA74.1): about 2,500 hours of this 2-core machine\
+      \ by the dry run."
+study_dir: /work/main/results/open_loop_laptop
+command: hexrl study configs/study/open_loop.yaml budget=laptop study_dir=results/open_loop_laptop
