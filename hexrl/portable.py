@@ -9,10 +9,11 @@ and a run that branches on them (an archive keeping one elite or another) ends s
 The basic IEEE operations (+, -, *, /, sqrt, comparisons, rounding to an integer) are
 correctly rounded by every implementation, scalar or vector, so a function written with only
 those computes the same bits everywhere. The functions here are written so, evaluated in
-float64 and rounded once to float32; their error before that rounding is below 1e-14
-relative, so they agree with the correctly rounded float32 result except on inputs within
-1e-14 of a rounding boundary. Written by hand because neither torch nor numpy offers a
-CPU-independent transcendental function.
+float64 and rounded once to float32. `power` (and the series that build `tanh`'s table) err
+by less than 1e-14 relative before that rounding, `tanh` by less than 1e-9, so each agrees
+with the correctly rounded float32 result but for about 1 input in 1,000 (tanh) or fewer
+(power), and is then 1 ulp off (`tests/test_portable.py`). Written by hand because neither
+torch nor numpy offers a CPU-independent transcendental function.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ import math
 import numpy as np
 import torch
 
-_LN2 = math.log(2.0)
+_LN2 = 0.6931471805599453
+"""ln 2, correctly rounded, as a literal: no library's `log` enters a constant either."""
 _EXP_TERMS = 13
 """Taylor terms of expm1 on |r| <= ln(2)/2: the first left out, 0.347^14 / 14!, is 4e-18."""
 _LOG_TERMS = 12
