@@ -79,7 +79,7 @@ class MLPPolicy(nn.Module):
         self.layers = nn.ModuleList(nn.Linear(i, o) for i, o in itertools.pairwise(sizes))
         self.head = head
         self.exact = exact
-        self.register_buffer("tanh_table", portable.TANH_TABLE.clone(), persistent=False)
+        self.register_buffer("tanh_table", portable.TANH_TABLE, persistent=False)  # shared
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         single = observation.dim() == 1  # one observation [O], as an unbatched env gives it
@@ -174,6 +174,11 @@ class MLP:
                 self._numpy_forward(params, observation[:, s : s + step]) for s in range(0, b, step)
             ]
             return torch.cat(blocks, dim=1)
+        return self._torch_forward(params, observation)
+
+    def _torch_forward(self, params: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+        """`__call__` in torch operations (`linear`, `portable.tanh`): a GPU's path, and the
+        reference `_numpy_forward` equals bit for bit."""
         h, at = observation, 0
         for k, (i, o) in enumerate(self.layers):
             weight = params[:, at : at + i * o].view(-1, o, i)

@@ -100,19 +100,10 @@ def test_a_linear_head_drops_only_the_last_tanh():
 def test_the_numpy_population_pass_is_the_torch_pass_bit_for_bit(observation_dim, hidden, head):
     """On the CPU a population runs in numpy (`MLP._numpy_forward`); the torch operations
     (`linear`, `portable.tanh`: the module's, and a GPU's) give the same bits."""
-    from hexrl.policies import linear
-
     mlp = MLP(observation_dim, 18, hidden, head=head)
     g = torch.Generator().manual_seed(3)
     for p, b in [(200, 1), (7, 333), (1, 1), (200, 333)]:  # the last in blocks
         params = torch.randn(p, mlp.num_params, generator=g) * 2
         observation = torch.randn(p, b, observation_dim, generator=g) * 2
-        h, at = observation, 0
-        for k, (i, o) in enumerate(mlp.layers):
-            weight = params[:, at : at + i * o].view(-1, o, i)
-            bias = params[:, at + i * o : at + i * o + o]
-            at += i * o + o
-            h = linear(h, weight, bias)
-            if k < len(mlp.layers) - 1 or head == "tanh":
-                h = portable.tanh(h)
+        h = mlp._torch_forward(params, observation)
         assert torch.equal(mlp(params, observation), h), (p, b)

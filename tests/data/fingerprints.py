@@ -20,7 +20,6 @@ import argparse
 import hashlib
 import json
 import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -97,30 +96,17 @@ def physics() -> dict[str, str]:
 
 
 def settings() -> dict[str, Any]:
-    """What this process computes with: torch's capability, numpy's SIMD targets, versions."""
-    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    """What this process computes with: torch's capability, numpy's SIMD targets, versions
+    (`hexrl.study.machine`, as a study's runs record it)."""
+    from hexrl.study.machine import machine
 
-    import hexrl
-
+    m = machine()
     return {
-        "capability": torch.backends.cpu.get_cpu_capability(),
-        "numpy_simd": [f for f in __cpu_dispatch__ if __cpu_features__.get(f)],
-        "cpu": _cpu_name(),
-        "torch": torch.__version__,
-        "numpy": np.__version__,
-        "mujoco": __import__("mujoco").__version__,
-        "hexrl": hexrl.__version__,
+        "capability": m["torch_capability"],
+        "numpy_simd": m["numpy_simd"],
+        "cpu": m["cpu"],
+        **{name: m["packages"][name] for name in ("torch", "numpy", "mujoco", "hexrl")},
     }
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def fingerprints() -> dict[str, Any]:
