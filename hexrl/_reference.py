@@ -1,7 +1,10 @@
 """The run-config reference (`docs/config.md`), generated from the config dataclasses: every
-key's type, default and docstring, and the `algorithm:` section of each built-in algorithm.
+key's type, default and docstring, and the `algorithm:` section of each built-in algorithm; and
+the study-spec reference (`docs/study_spec.md`): the spec's dataclasses, its search kinds and
+its claim kinds (from each kind's judge in `hexrl.study.claims`).
 
-`python -m hexrl._reference > docs/config.md` rewrites the file.
+`python -m hexrl._reference > docs/config.md` and
+`python -m hexrl._reference study > docs/study_spec.md` rewrite them.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import textwrap
 from typing import Any
 
 COMMAND = "python -m hexrl._reference > docs/config.md"
+STUDY_COMMAND = "python -m hexrl._reference study > docs/study_spec.md"
 
 
 def field_docs(cls: type) -> dict[str, str]:
@@ -60,6 +64,8 @@ def _default(f: dataclasses.Field) -> str | None:
         return f"{value:_}"
     if isinstance(value, float):
         return repr(value)
+    if dataclasses.is_dataclass(value):  # a nested section: its keys are listed below
+        value = dataclasses.asdict(value)
     return json.dumps(value)
 
 
@@ -142,5 +148,62 @@ def reference_markdown() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def study_reference_markdown() -> str:
+    """The Markdown of `docs/study_spec.md`."""
+    from hexrl.study import spec as study
+    from hexrl.study.claims import ALPHA, KINDS
+
+    lines = [
+        "# Study-spec reference",
+        "",
+        f"Generated from the study spec's dataclasses (`hexrl/study/spec.py`) and claim kinds "
+        f"(`hexrl/study/claims.py`) by `{STUDY_COMMAND}`; do not edit it by hand "
+        "(`tests/test_packaging.py` fails when it is out of date). How a study runs, and a "
+        "custom one, are in [study.md](study.md).",
+        "",
+        "A study spec is a YAML file (`configs/study/open_loop.yaml`, `closed_loop.yaml`); "
+        "`key=value` overrides on the `hexrl study` command line set any key, e.g. "
+        "`budget=laptop seed=1` or `budgets.smoke.final.replications=3`.",
+        "",
+        "## Top level",
+        "",
+        _one_line(inspect.getdoc(study.StudySpec) or ""),
+        "",
+        *_fields(study.StudySpec, "", skip=("source",)),
+        "",
+    ]
+    for title, cls, prefix in (
+        ("`algorithms.<name>`", study.AlgorithmEntry, "algorithms.<name>."),
+        ("`algorithms.<name>.metrics`", study.Metrics, "algorithms.<name>.metrics."),
+        ("`algorithms.<name>.search.<key>`", study.SearchParam, "<key>."),
+        ("`budgets.<name>`", study.Budget, "budgets.<name>."),
+        ("`budgets.<name>.search`", study.SearchPhase, "budgets.<name>.search."),
+        ("`budgets.<name>.final`", study.FinalPhase, "budgets.<name>.final."),
+        ("`claims[i]`", study.Claim, "claims[i]."),
+    ):
+        lines += _section(title, cls, prefix)
+    lines += [
+        f"Search kinds (`kind` of a search key): {', '.join(f'`{k}`' for k in study.KINDS)}.",
+        "",
+        "## Claim kinds",
+        "",
+        f"Each kind is a test at alpha = {ALPHA} with four outcomes: supported, contradicted, "
+        "not shown, not testable (the study lacks the data, and says which). A new kind is one "
+        "function registered with `@kind(...)` in `hexrl/study/claims.py` and one entry in a "
+        "spec.",
+        "",
+    ]
+    for name, entry in KINDS.items():
+        needs = f" Needs: {', '.join(f'`{n}`' for n in entry.needs)}." if entry.needs else ""
+        sides = "`a` against `b`" if entry.pair else "`a` alone"
+        lines.append(f"- `{name}` ({sides}): {_one_line(entry.doc)}{needs}")
+    return "\n".join(lines).rstrip() + "\n"
+
+
 if __name__ == "__main__":
-    print(reference_markdown(), end="")
+    import sys
+
+    if sys.argv[1:] == ["study"]:
+        print(study_reference_markdown(), end="")
+    else:
+        print(reference_markdown(), end="")

@@ -30,7 +30,7 @@ _BLOCK = 4096
 
 HEADS = ("tanh", "linear")
 """What follows the last linear layer: tanh (actions in (-1, 1), MAP-Elites' and random
-search's nets) or nothing (PPO's Gaussian mean, clipped by the env, as in the paper)."""
+search's nets) or nothing (PPO's Gaussian mean, clipped by the env, as in the lab's code)."""
 
 
 def linear(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:

@@ -15,7 +15,14 @@ import pytest
 
 import hexrl
 from hexrl._packaged import CONFIG_DIR, find_config, packaged_configs, packaged_name
-from hexrl._reference import COMMAND, builtin_algorithms, field_docs, reference_markdown
+from hexrl._reference import (
+    COMMAND,
+    STUDY_COMMAND,
+    builtin_algorithms,
+    field_docs,
+    reference_markdown,
+    study_reference_markdown,
+)
 from hexrl.cli import main
 from hexrl.config import ConfigError, config_to_dict, load_config
 from hexrl.study import load_spec
@@ -166,6 +173,17 @@ def test_docs_config_md_is_the_generated_reference():
     assert committed == reference_markdown(), (
         f"docs/config.md is out of date with the config dataclasses: run `{COMMAND}`"
     )
+
+
+def test_docs_study_spec_md_is_the_generated_reference():
+    committed = (ROOT / "docs" / "study_spec.md").read_text()
+    assert committed == study_reference_markdown(), (
+        f"docs/study_spec.md is out of date with the study spec and claims: run `{STUDY_COMMAND}`"
+    )
+    from hexrl.study.claims import KINDS
+
+    for kind in KINDS:
+        assert f"- `{kind}` (" in committed
 
 
 def test_the_reference_documents_every_key_of_every_algorithms_config():

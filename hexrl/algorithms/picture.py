@@ -1,4 +1,5 @@
-"""The archive as a picture: a D-dimensional grid drawn as nested 2-D grids (the paper's Fig. 3).
+"""The archive as a picture: a D-dimensional grid drawn as nested 2-D grids (as the
+archive in the paper's Fig. 2, right).
 
 Descriptor dimensions pair up by level: dimensions 0 and 1 choose the outer square (rows,
 columns), 2 and 3 the square inside it, and so on; an odd last dimension splits the innermost

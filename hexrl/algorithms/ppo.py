@@ -1,4 +1,5 @@
-"""PPO as the paper ran it (ppo_cpp, a port of Stable-Baselines' PPO2), from TorchRL's pieces.
+"""PPO as the lab's code ran it (ppo_cpp, a C++ port of Stable-Baselines' PPO2), from TorchRL's
+pieces; the paper's text says only that the Python PPO "is ported to C++".
 
 One `step()` is one PPO iteration: TorchRL's `Collector` gathers `frames_per_batch` frames
 from the env (on hexrl's locomotion env `TaskCollector`, on a Gymnasium env `GymCollector`:
@@ -88,14 +89,14 @@ class PPOConfig:
     hidden: list[int] = field(default_factory=lambda: [4, 5])
     """Hidden widths of the policy and the value MLPs."""
     frames_per_batch: int = 32768
-    """Frames collected per iteration (paper: 32 Ki or 64 Ki); a multiple of the env's N and
+    """Frames collected per iteration (the paper's Table 1: 32 Ki); a multiple of the env's N and
     of `num_minibatches`."""
     num_minibatches: int = 32
     """Minibatches per epoch (paper: 32)."""
     num_epochs: int = 10
     """Passes over each batch (paper: 10)."""
     learning_rate: float = 3e-4
-    """Adam's step size, constant (as the paper)."""
+    """Adam's step size, constant (as the lab's code; the paper's text states no schedule)."""
     clip_epsilon: float = 0.2
     """The clip range of the probability ratio, and of the value change."""
     value_coeff: float = 0.5
@@ -123,9 +124,10 @@ class PPOConfig:
     staggered_starts: bool = False
     """Cut env i's first episode short, after `T - floor(i T / N)` of its T steps, so that the
     N envs' episodes run out of phase and a batch of fewer than T steps per env still sees
-    every step of the episode (`hexrl.envs.StaggeredStarts`; a task env only). Not the
-    paper's: it ran one env. The shortened first episodes are trained on and charged, but not
-    counted in `train/` metrics."""
+    every step of the episode (`hexrl.envs.StaggeredStarts`; a task env only). Not the lab's
+    code's: its committed run used one env (the paper's text: "several actors"). The
+    shortened first episodes are trained on and charged, but not counted in `train/`
+    metrics."""
     compile: bool = False
     """Compile each minibatch's update with `torch.compile`: one graph of `ClipPPOLoss`, its
     gradients (`torch.func.grad`) and the gradient-norm clip, then Adam's fused step

@@ -14,11 +14,15 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
   under `descriptor_key`, valid where `"done"` is set; the descriptor's spec is `Bounded`, and
   its bounds are the descriptor space's (`descriptor_bounds`);
 - ends every episode by `episode_steps` control steps; an algorithm charges
-  `frames_per_episode` frames per episode, whether it ended early or not (the paper's count);
+  `frames_per_episode` frames per episode, whether it ended early or not (hexrl's choice:
+  the paper's episodes never end early, "a fixed amount of simulation frames");
 - returns to exactly where it was with `set_state(get_state())`;
 - builds a copy of itself with another N and seed (`like`), for evaluations;
 - optionally has `settings`, its constructor's keyword arguments, so that worker processes can
   build copies of it (`type(env)(**env.settings)`), which TorchRL's `MultiSyncCollector` needs;
+- optionally reports the torso's orientation under `up_key` (`"up"`): `[N, 1]` float32, the
+  vertical component of the torso's up axis, 1 upright and -1 upside down (the paper's
+  "tip-over" gait ends below 0); an env without it leaves `up_key` None or unset;
 - optionally offers a fast path: where every episode sees the same observations whatever its
   actions (an open-loop controller without reset noise), `fixed_observations()` returns them
   `[T, O]` and `run_fixed(action [B, T, A])` runs B whole episodes at once, bitwise equal to
@@ -113,6 +117,13 @@ def require_task_env(env: object, who: str) -> TaskEnv:
         f"fitness and a descriptor per episode), got {type(env).__name__}, which lacks "
         f"{missing}"
     )
+
+
+def up_key(env: object) -> str | None:
+    """Where the env reports its torso's up axis (the contract's optional key), or None."""
+    key = getattr(env, "up_key", None)
+    spec = getattr(env, "observation_spec", None)
+    return key if key is not None and spec is not None and key in spec else None
 
 
 def observation_dim(env: EnvBase) -> int:

@@ -55,6 +55,9 @@ class LocomotionEnv(EnvBase):
             contact; where `done` is set it is the episode's descriptor.
         distance: `[N, 1]` float32 metres walked along x since reset (the sum of the episode's
             rewards); where `done` is set it is the episode's fitness.
+        up: `[N, 1]` float32, the vertical component of the torso's up axis: 1 upright, -1
+            upside down (the task contract's optional `up_key`; the paper's "tip-over" gait
+            ends below 0).
         diverged: `[N, 1]` bool, the physics went unstable in this step (the state was kept
             from before the step, the reward is 0).
         done, terminated, truncated: `[N, 1]` bool; truncated at T steps, terminated on
@@ -68,6 +71,7 @@ class LocomotionEnv(EnvBase):
 
     fitness_key = "distance"
     descriptor_key = "descriptor"
+    up_key = "up"
     batch_locked = True
 
     def __init__(
@@ -144,6 +148,7 @@ class LocomotionEnv(EnvBase):
             contact=Categorical(2, shape=(n, legs), dtype=torch.bool, device=self.device),
             descriptor=Bounded(0.0, 1.0, shape=(n, legs), device=self.device),
             distance=Unbounded(shape=(n, 1), device=self.device),
+            up=Bounded(-1.0, 1.0, shape=(n, 1), device=self.device),
             diverged=Categorical(**flag),
             shape=(n,),
             device=self.device,
@@ -164,6 +169,7 @@ class LocomotionEnv(EnvBase):
             contact=contact,
             descriptor=self.task.descriptor(),
             distance=self.task.distance()[:, None],
+            up=self.task.up()[:, None],
             diverged=diverged[:, None],
             done=(terminated | truncated)[:, None],
             terminated=terminated[:, None],
@@ -218,7 +224,8 @@ class LocomotionEnv(EnvBase):
 
         Returns:
             TensorDict `[B]`: `distance` `[B]` float32 metres, `descriptor` `[B, L]` float32,
-            `diverged` `[B]` bool, final `qpos` `[B, Q]` and `qvel` `[B, V]` float64.
+            `diverged` `[B]` bool, `up` `[B]` float32 at the end, final `qpos` `[B, Q]` and
+            `qvel` `[B, V]` float64.
         """
         j, t_max = self.backend.num_joints, self.episode_steps
         is_batch = isinstance(action, torch.Tensor) and action.dim() == 3

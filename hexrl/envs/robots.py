@@ -3,7 +3,8 @@
 A `Robot` is what the physics backends and `LocomotionTask` need to know of a legged robot: its
 model (a free-floating torso, then hinge joints, one actuator per joint; its first sensors one
 contact sensor per leg), its control period, its episode length, how actions map to controls and
-its default reset noise. Two are registered: the paper's hexapod and Gymnasium's Ant.
+its default reset noise. Two are registered: the hexapod (the lab's robot model) and
+Gymnasium's Ant.
 """
 
 from __future__ import annotations
@@ -87,12 +88,12 @@ HEXAPOD = Robot(
     spec=_hexapod_spec,
     control_dt=0.015,
     episode_steps=333,
-    # The paper's sign rule (hexapod-facts §2.1): +a for the hip pitch joints, -a otherwise.
+    # The lab's code's sign rule (hexapod-facts §2.1): +a for the hip pitch joints, -a otherwise.
     action_sign=(-1.0, 1.0, -1.0) * 6,
     # The paper's PPO code's default (ppo_cpp `--rn`, hexapod-facts §3); the paper's text
     # states none, and its MAP-Elites code is not public.
     reset_noise={"open_loop": 0.0, "closed_loop": 0.1},
-    about="the paper's 18-joint hexapod (assets/hexapod.xml): 5 s episodes of 15 ms steps",
+    about="the lab's 18-joint hexapod model (assets/hexapod.xml): 5 s episodes of 15 ms steps",
 )
 
 ANT = Robot(
@@ -104,7 +105,8 @@ ANT = Robot(
     # 1,000; at 250, a 3 M-frame MAP-Elites run is 58 generations of 200.
     episode_steps=250,
     action_sign=(1.0,) * 8,  # the actions are the motors' controls (torque / 150 N m)
-    # hexrl's choice: deterministic episodes, as the paper's task.
+    # hexrl's choice: deterministic episodes, as the paper's task ("the
+    # environment is deterministic").
     reset_noise={"open_loop": 0.0, "closed_loop": 0.0},
     about="Gymnasium's Ant (8 joints, 4 legs, ant.xml from the gymnasium package): 12.5 s "
     "episodes of 50 ms steps",

@@ -4,7 +4,8 @@ An episode is T control steps (the hexapod: 333 of 15 ms, 5 s). The reward of a 
 torso's forward (x) displacement, so the return is the distance walked. Open-loop controllers
 observe the time modulo a 1 s period, closed-loop ones the robot's J joint angles. Actions are J
 values, clipped to [-1, 1] and multiplied by the robot's per-actuator sign to give the controls:
-for the hexapod, joint targets in radians with the paper's sign rule (hexapod-facts §2.1):
+for the hexapod, joint targets in radians with the lab's code's sign rule (ppo_cpp and
+robot_dart, hexapod-facts §2.1):
 target_i = +a_i for the hip pitch joints (i mod 3 == 1) and -a_i for the others.
 
 `LocomotionTask` keeps the per-env episode bookkeeping (steps, start position, contact counts)
@@ -21,12 +22,13 @@ import torch
 from tensordict import TensorDict
 
 from hexrl._checks import check_choice
-from hexrl.envs.physics import JOINT_QPOS, PhysicsBackend
+from hexrl.envs.physics import JOINT_QPOS, PhysicsBackend, torso_up
 from hexrl.envs.robots import HEXAPOD, Robot, get_robot
 
 CONTROLLERS = ("open_loop", "closed_loop")
 EPISODE_STEPS = HEXAPOD.episode_steps
-"""The hexapod's control steps per episode: 5 s at 15 ms, as the paper counts frames."""
+"""The hexapod's control steps per episode: 5 s at 15 ms, the paper's "5 seconds
+(corresponding to 333 time steps)"."""
 _PERIOD_MS = 1000
 
 
@@ -38,7 +40,7 @@ def _sign(robot: Robot, device: torch.device) -> torch.Tensor:
 
 def action_to_control(action: torch.Tensor, robot: str | Robot = "hexapod") -> torch.Tensor:
     """Maps actions to controls: clipped to [-1, 1], then the robot's per-actuator sign (the
-    hexapod's: joint targets in radians with the paper's sign rule).
+    hexapod's: joint targets in radians with the lab's code's sign rule).
 
     Args:
         action: `[..., J]` floating-point actions.
@@ -221,6 +223,10 @@ class LocomotionTask:
         """`[N]` float32 metres walked along x since the episode started."""
         return (self._x - self._x_start).to(torch.float32)
 
+    def up(self) -> torch.Tensor:
+        """`[N]` float32 vertical component of the torso's up axis (1 upright)."""
+        return torso_up(self.backend.qpos)
+
     def descriptor(self) -> torch.Tensor:
         """`[N, L]` float32 fraction of the episode's steps each leg touched something.
 
@@ -246,6 +252,7 @@ class LocomotionTask:
             distance=(last[:, 0] - first[:, 0]).to(torch.float32),
             descriptor=descriptor,
             diverged=diverged,
+            up=torso_up(last),
             qpos=last,
             qvel=traj.qvel.to(torch.float64),
             batch_size=[batch],

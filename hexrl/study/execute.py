@@ -161,23 +161,25 @@ def study_lock(study_dir: Path):
 
 def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
     """Records the spec in a new study directory, or checks that it is the one recorded (all
-    of it but the budgets the study does not run).
+    of it but the budgets the study does not run, and the claims: those the report tests,
+    which a continued study takes from `spec`).
 
     Raises:
         StudyError: the directory holds another study's spec.
     """
     path = study_dir / "spec.yaml"
-    mine = spec_to_dict(spec)
-    mine.pop("study_dir")
+    full = spec_to_dict(spec)
+    full.pop("study_dir")
     if path.exists():
-        theirs = yaml.safe_load(path.read_text())
-        theirs.pop("study_dir", None)
-        theirs.pop("command", None)
+        recorded = yaml.safe_load(path.read_text())
+        theirs = {k: v for k, v in recorded.items() if k not in ("study_dir", "command")}
+        mine = dict(full)
         # The budgets this study does not run plan none of its runs: editing them (a new
-        # smoke size, a budget added) leaves the study the same one.
+        # smoke size, a budget added) leaves the study the same one; so do its claims.
         for data in (mine, theirs):
             budgets = data.get("budgets", {})
             data["budgets"] = {spec.budget: budgets.get(spec.budget)}
+            data.pop("claims", None)
         if theirs != mine:
             differ = sorted(_differences(theirs, mine))
             raise StudyError(
@@ -185,8 +187,11 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
                 f"to continue it, run the command that started it (see {path}); "
                 "to start anew, pass another study_dir=... or delete the directory"
             )
+        if recorded.get("claims") != full.get("claims"):
+            data = {**recorded, "claims": full.get("claims")}
+            write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
         return
-    data = {**mine, "study_dir": str(study_dir), "command": command}
+    data = {**full, "study_dir": str(study_dir), "command": command}
     write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
 
 

@@ -104,6 +104,41 @@ def search_boxes(stats: dict[str, Any], labels: dict[str, str]) -> Figure | None
     return fig
 
 
+def profile(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final") -> Figure:
+    """Performance profiles (rliable's): the fraction of each algorithm's runs whose paper
+    metric ends above each distance, with its 95% bootstrap band."""
+    data = stats["phases"][phase]["profile"]
+    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for name, entry in data["algorithms"].items():
+        colour = _colour(name)
+        ax.step(
+            data["tau"],
+            entry["fraction"],
+            color=colour,
+            lw=2,
+            where="post",
+            label=f"{labels.get(name, name)} (n={entry['n']})",
+        )
+        ax.fill_between(
+            data["tau"],
+            entry["ci_low"],
+            entry["ci_high"],
+            color=colour,
+            alpha=0.2,
+            lw=0,
+            step="post",
+        )
+    ax.set_xlabel(
+        f"distance walked in 5 s at {stats['phases'][phase]['horizon'] / 1e6:g}M frames (m)"
+    )
+    ax.set_ylabel("fraction of runs above")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
 def save(fig: Figure, stem: Path) -> list[Path]:
     """Writes `stem.png` and `stem.svg`, atomically, the same bytes each time for the same
     figure: no date in the SVG, and its element ids salted with a constant (matplotlib salts

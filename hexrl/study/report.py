@@ -16,12 +16,17 @@ from typing import Any
 
 from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
+from hexrl.study.claims import (
+    ALPHA,
+    _f,
+    _frames,
+    _p,
+    judge,
+)  # _f, _p: numbers as verdicts print them
 from hexrl.study.plan import Plan
 from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
 from hexrl.study.stats import study_stats
-
-ALPHA = 0.05
 
 
 def write_all(
@@ -43,6 +48,7 @@ def write_all(
             f"metrics.jsonl (the first: {lost[0]}); rewriting it would lose them, so nothing "
             "was written. Restore the run directories, or pass --force to report on what is left"
         )
+    _record_final_poses(study_dir, records)
     write_results_csv(study_dir / "results.csv", records)
     stats = study_stats(spec, records, plan.selected)
     text = json.dumps(stats, indent=1, sort_keys=True)
@@ -57,6 +63,8 @@ def write_all(
         if fig is not None:
             figures.save(fig, out / "elites_above")
             made["elites"] = "figures/elites_above.png"
+        figures.save(figures.profile(stats, labels), out / "profile")
+        made["profile"] = "figures/profile.png"
         archive = median_archive(spec, stats, records, study_dir)
         if archive is not None:
             figures.save(archive, out / "archive")
@@ -68,6 +76,21 @@ def write_all(
     report = render(spec, stats, records, made, study_dir)
     write_atomic(study_dir / "report.md", lambda f: f.write(report.encode()))
     return stats
+
+
+def _record_final_poses(study_dir: Path, records: list[RunRecord]) -> None:
+    """Replays each finished final-phase run without a `final_up` in its `result.json` once,
+    and adds it there (`hexrl.study.poses`)."""
+    from hexrl.study.poses import final_up
+
+    for r in records:
+        if r.run.phase != "final" or r.result is None or "final_up" in r.result:
+            continue
+        r.result["final_up"] = final_up(study_dir / r.run.run_dir)
+        text = json.dumps(r.result, indent=1)
+        write_atomic(
+            study_dir / r.run.run_dir / "result.json", lambda f, t=text: f.write(t.encode())
+        )
 
 
 def runs_lost(study_dir: Path, records: list[RunRecord]) -> list[str]:
@@ -137,122 +160,6 @@ def median_archive(
     return archive_figure(archive, title=title)
 
 
-def _f(x: float | None, digits: int = 3) -> str:
-    return "n/a" if x is None else f"{x:.{digits}f}"
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(list(v)) if not isinstance(v, str | int) and hasattr(v, "__iter__") else str(v)
-
-
-def _p(x: float | None) -> str:
-    return "n/a" if x is None else f"{x:.2g}"
-
-
-def _frames(f: int) -> str:
-    return f"{f / 1e9:g} B" if f >= 1e9 else f"{f / 1e6:g} M"
-
-
-def verdict(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> str:
-    """One plain sentence: supported, contradicted, or not testable at this budget, and why."""
-    final = stats["phases"].get("final")
-    if final is None:
-        return "Not testable: the study has no final phase yet."
-    horizon = final["horizon"]
-    reach = (
-        f" The paper's numbers are at {_frames(claim.paper_frames)} frames, this study's "
-        f"at {_frames(horizon)}, so only the direction at equal frames is tested here."
-        if claim.paper_frames and horizon < claim.paper_frames
-        else ""
-    )
-    a, b = labels.get(claim.a, claim.a), labels.get(claim.b, claim.b)
-    algorithms = final["algorithms"]
-    if claim.a not in algorithms or (claim.kind != "first_above" and claim.b not in algorithms):
-        return "Not testable: the study ran no such algorithm."
-    if claim.kind == "greater":
-        test = next(
-            (
-                t
-                for t in final["tests"]
-                if t["view"] == claim.metric and {t["a"], t["b"]} == {claim.a, claim.b}
-            ),
-            None,
-        )
-        if test is None:
-            return f"Not testable: no {claim.metric} metric for both {a} and {b}."
-        flip = test["a"] != claim.a
-        ma, mb = test["summary_a"], test["summary_b"]
-        if flip:
-            ma, mb = mb, ma
-        w, u = test["wilcoxon"]["p"], test["mann_whitney"]["p"]
-        metric_a, metric_b = (
-            (test["metric_b"], test["metric_a"]) if flip else (test["metric_a"], test["metric_b"])
-        )
-        numbers = (
-            f"{a} {_f(ma['median'])} m (`{metric_a}`) vs {b} {_f(mb['median'])} m "
-            f"(`{metric_b}`) at {horizon:,} frames (medians, n = "
-            f"{ma['n']} and {mb['n']}; Wilcoxon p = {_p(w)}, Mann-Whitney p = {_p(u)})"
-        )
-        if u is None:
-            return f"Not testable: too few finished runs ({numbers})."
-        # The runs are independent: Mann-Whitney decides; Wilcoxon is the paper's, beside it.
-        if (test["mann_whitney"]["min_p"] or 1) >= ALPHA:
-            return (
-                f"Not testable at this budget: with these n no Mann-Whitney p can fall below "
-                f"{ALPHA} (the smallest possible is {test['mann_whitney']['min_p']:.2g}); "
-                f"{numbers}.{reach}"
-            )
-        if u >= ALPHA:
-            return f"Not supported at this budget: no significant difference, {numbers}.{reach}"
-        if ma["median"] > mb["median"]:
-            return f"Supported at this budget: {numbers}.{reach}"
-        return f"Contradicted at this budget: {b} is ahead, {numbers}.{reach}"
-    if claim.kind == "narrower":
-        va = algorithms[claim.a]["views"].get(claim.metric)
-        vb = algorithms[claim.b]["views"].get(claim.metric)
-        if va is None or vb is None:
-            return f"Not testable: no {claim.metric} metric for both {a} and {b}."
-        ia = va["horizon"]["q3"] - va["horizon"]["q1"]
-        ib = vb["horizon"]["q3"] - vb["horizon"]["q1"]
-        word = "Supported" if ia < ib else "Contradicted"
-        ra, rb = ia / abs(va["horizon"]["median"] or 1), ib / abs(vb["horizon"]["median"] or 1)
-        return (
-            f"{word} at this budget: the inter-quartile range across seeds is {ia:.3f} m for "
-            f"{a} (`{va['metric']}`) and {ib:.3f} m for {b} (`{vb['metric']}`) at {horizon:,} "
-            f"frames, {ra:.2f} and {rb:.2f} of their medians (a description, not a test)."
-            f"{reach}"
-        )
-    if claim.kind == "first_above":
-        view = algorithms[claim.a]["views"].get(claim.metric)
-        if view is None:
-            return f"Not testable: {a} logged no {claim.metric} metric."
-        first = view["first"]
-        at = sorted(set(first["frames"]))
-        word = "Supported" if first["median"] > claim.threshold else "Contradicted"
-        return (
-            f"{word}: the first logged `{view['metric']}` of {a} "
-            f"(at {', '.join(f'{f:,}' for f in at)} frames) "
-            f"has median {_f(first['median'])} m (quartiles {_f(first['q1'])}-"
-            f"{_f(first['q3'])}, n = {first['n']}) against the paper's {claim.threshold} m."
-        )
-    entry = final["elites_above"].get(f"{claim.a}>{claim.b}")
-    if entry is None:
-        return f"Not testable: {a} kept no elites, or {b} logged no {claim.metric} metric."
-    counts = [c for c in entry["median"] if c is not None]
-    if not counts:
-        return f"Not testable: no archive record at a grid frame where {b} has a median."
-    low, high = min(counts), max(counts)
-    within = "within" if claim.low <= low and high <= claim.high else "outside"
-    word = "Supported" if low >= claim.low else "Contradicted"
-    return (
-        f"{word} at this budget: across the grid, the median over the runs of {a} of the elites "
-        f"above {b}'s median (`{entry['metric']}`) runs from {low:g} to {high:g}, {within} the "
-        f"paper's {claim.low:g} to {claim.high:g}.{reach}"
-    )
-
-
 def render(
     spec: StudySpec,
     stats: dict[str, Any],
@@ -301,15 +208,38 @@ def render(
             lines.append(
                 f"| {labels[t['a']]} vs {labels[t['b']]} | {t['view']} | {w['n']}, "
                 f"{_f(w['statistic'], 1)}, {_p(w['p'])} ({_p(w['min_p'])}), "
-                f"{_f(w['rank_biserial'], 2)} | {_f(u['u'], 1)}, {_p(u['p'])} ({_p(u['min_p'])}), "
-                f"{_f(u['a12'], 2)} | {_f(d['value'])} [{_f(d['ci_low'])}, {_f(d['ci_high'])}] |"
+                f"{_f(w['rank_biserial'], 2)} | {_f(u['u'], 1)}, {_p(u['p'])} ({_p(u['min_p'])}, "
+                f"{u['method']}), {_f(u['a12'], 2)} | {_f(d['value'])} [{_f(d['ci_low'])}, "
+                f"{_f(d['ci_high'])}] |"
             )
         lines += [
             "",
             "Wilcoxon pairs replication i of a with replication i of b (by seed "
             "order), as the paper reports it; the runs are independent, so Mann-Whitney "
-            "is the fitting test. r: matched-pairs rank-biserial correlation; A: "
+            "is the fitting test (exact where no values tie, else the normal "
+            "approximation). r: matched-pairs rank-biserial correlation; A: "
             "Vargha-Delaney A, P(a > b).",
+            "",
+            "### Aggregates as rliable recommends",
+            "",
+            "| a vs b | value | IQM(a) [95% CI] | IQM(b) [95% CI] | P(a > b) [95% CI] "
+            "| IQR(a), IQR(b); Brown-Forsythe p, Fligner-Killeen p |",
+            "|---|---|---|---|---|---|",
+        ]
+        for t in final["tests"]:
+            ia, ib, pi, s = t["iqm_a"], t["iqm_b"], t["improvement"], t["spread"]
+            lines.append(
+                f"| {labels[t['a']]} vs {labels[t['b']]} | {t['view']} | {_ci(ia)} | "
+                f"{_ci(ib)} | {_ci(pi, 2)} | {_f(s['iqr_a'])}, {_f(s['iqr_b'])}; "
+                f"{_p(s['brown_forsythe_p'])}, {_p(s['fligner_p'])} |"
+            )
+        lines += [
+            "",
+            "IQM: the interquartile mean, the mean of the middle 50% of runs; P(a > b): the "
+            "probability that a run of a ends above a run of b (ties count half); both with "
+            "percentile bootstrap intervals over runs (rliable's stratified bootstrap, with "
+            "one task). The performance profile (figure `profile`) is the fraction of runs "
+            "above each distance.",
             "",
         ]
     if spec.claims:
@@ -321,9 +251,16 @@ def render(
         ]
         for claim in spec.claims:
             lines.append(
-                f"| {claim.text} | {_paper_numbers(claim)} | {verdict(claim, stats, labels)} |"
+                f"| {claim.text} | {_paper_numbers(claim)} | {judge(claim, stats, labels)} |"
             )
-        lines.append("")
+        lines += [
+            "",
+            f"Each verdict is decided by the test it names at alpha = {ALPHA}: supported or "
+            "contradicted when the test rejects no difference (by the direction of the "
+            "effect), not shown when it does not, not testable when the study lacks the data "
+            "(the claim kinds are in docs/study.md).",
+            "",
+        ]
     if made:
         lines += ["## Figures", ""]
         captions = {
@@ -334,6 +271,8 @@ def render(
             "archive": "The archive of the median MAP-Elites run (the paper's Fig. 2 right).",
             "search": "Per-config medians of the search at a quarter, half and all of its "
             "horizon (the paper's Fig. 2 left).",
+            "profile": "Performance profiles at the final horizon: the fraction of runs above "
+            "each distance, with 95% bootstrap bands (rliable's; not in the paper).",
         }
         for key, path in made.items():
             lines += [f"![{key}]({path})", "", captions[key], ""]
@@ -341,6 +280,19 @@ def render(
     lines += _search_lines(stats, labels)
     lines += _environment_lines(spec, records)
     return "\n".join(lines) + "\n"
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(list(v)) if not isinstance(v, str | int) and hasattr(v, "__iter__") else str(v)
+
+
+def _ci(entry: dict[str, Any], digits: int = 3) -> str:
+    return (
+        f"{_f(entry['value'], digits)} [{_f(entry['ci_low'], digits)}, "
+        f"{_f(entry['ci_high'], digits)}]"
+    )
 
 
 def _paper_numbers(claim: Claim) -> str:
@@ -351,7 +303,7 @@ def _paper_numbers(claim: Claim) -> str:
         parts.append(f"p = {claim.paper_p:g}")
     if claim.paper_n is not None:
         parts.append(f"n = {claim.paper_n}")
-    if claim.threshold is not None:
+    if claim.threshold is not None and claim.kind == "first_above":
         parts.append(f"above {claim.threshold:g} m")
     if claim.low is not None:
         parts.append(f"{claim.low:g} to {claim.high:g} elites")

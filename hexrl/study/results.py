@@ -152,7 +152,8 @@ def param_text(run: Run) -> str:
 
 def write_results_csv(path: Path, records: list[RunRecord]) -> None:
     """`results.csv`: every logged value of every run, and each finished run's
-    `run/train_seconds` and `run/frames_per_second` at its last frame."""
+    `run/train_seconds`, `run/frames_per_second` and (final phase) `run/final_up` (its final
+    policy's torso up axis, `hexrl.study.poses`) at its last frame."""
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(COLUMNS)
@@ -163,13 +164,15 @@ def write_results_csv(path: Path, records: list[RunRecord]) -> None:
             for f, v in zip(at.tolist(), values.tolist(), strict=True):
                 writer.writerow([*head, f, metric, repr(v)])
         if r.result is not None:
-            for metric in ("train_seconds", "frames_per_second"):
+            for metric in ("train_seconds", "frames_per_second", "final_up"):
+                if metric not in r.result:  # final_up: final-phase runs, once reported
+                    continue
                 writer.writerow(
                     [
                         *head,
                         r.result["frames"],
                         f"run/{metric}",
-                        repr(float(r.result[metric] or math.nan)),
+                        repr(math.nan if r.result[metric] is None else float(r.result[metric])),
                     ]
                 )
     write_atomic(path, lambda f: f.write(buffer.getvalue().encode()))

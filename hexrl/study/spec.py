@@ -29,7 +29,6 @@ from hexrl.algorithms.registry import available_algorithms, import_plugins
 from hexrl.config import ConfigError, first_line, read_layers
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
-CLAIMS = ("greater", "narrower", "first_above", "elites_above")
 
 
 @dataclass
@@ -98,6 +97,7 @@ class AlgorithmEntry:
     label: str = ""
     """Its name in figures and the report; default the algorithm's name."""
     metrics: Metrics = field(default_factory=Metrics)
+    """The logged tags its comparisons read."""
     search: dict[str, SearchParam] = field(default_factory=dict)
     """Run-config keys (dotted, e.g. `algorithm.learning_rate`) and how each is sampled;
     empty: the base config only."""
@@ -137,6 +137,7 @@ class Budget:
     search: SearchPhase | None = None
     """None: no search (the final phase then runs the base configs)."""
     final: FinalPhase = field(default_factory=FinalPhase)
+    """The final phase (always run)."""
     log_every: int = 1_000_000
     """Frames between evaluations, elite records and the statistics' grid points."""
     checkpoint_every: int = 1_000_000
@@ -155,25 +156,35 @@ class Claim:
     """One claim of the paper, checked by the report."""
 
     kind: str = "greater"
-    """"greater": `a` ends above `b` (tests at the final horizon); "narrower": `a`'s
-    inter-quartile range across seeds at the horizon is below `b`'s; "first_above": `a`'s
-    first logged value is above `threshold`; "elites_above": `a`'s elites above `b`'s median
-    number at least `low` (the paper: between `low` and `high`)."""
+    """The test that decides it: one of `hexrl.study.claims.KINDS` (the claim kinds below)."""
     text: str = ""
     """The paper's words and numbers."""
+    note: str = ""
+    """What the verdict hinges on beyond the paper's text (hexrl's own settings), shown with it."""
     a: str = "map_elites"
+    """The algorithm the claim is about."""
     b: str = "ppo"
+    """The algorithm it is compared with (unused by kinds that read `a` alone)."""
     metric: str = "paper"
     """Which of the algorithms' `metrics` the claim reads: "paper" or "evaluated"."""
     paper_frames: int = 0
     """The frames the paper's numbers are at."""
     paper_a: float | None = None
+    """The paper's number for `a` (m), shown beside the verdict."""
     paper_b: float | None = None
+    """The paper's number for `b` (m)."""
     paper_p: float | None = None
+    """The paper's p-value."""
     paper_n: int | None = None
+    """The paper's runs per algorithm."""
     threshold: float | None = None
+    """first_above: the distance (m); fewer_drops: the fall (m) that counts as a drop."""
     low: float | None = None
+    """elites_above: the lower end of the paper's range of counts."""
     high: float | None = None
+    """elites_above: its upper end."""
+    param: str | None = None
+    """increases_with: the searched run-config key (e.g. `algorithm.frames_per_batch`)."""
 
 
 @dataclass
@@ -191,8 +202,11 @@ class StudySpec:
     study_dir: str | None = None
     """Where the study writes; None: `studies/<name>-<budget>`."""
     algorithms: dict[str, AlgorithmEntry] = field(default_factory=dict)
+    """The algorithms compared, by registered name (`map_elites`, `ppo`, ...)."""
     claims: list[Claim] = field(default_factory=list)
+    """The paper's claims the report tests; a continued study takes the spec's latest."""
     budgets: dict[str, Budget] = field(default_factory=dict)
+    """Presets of the phases, by name (`smoke`, `laptop`, `paper`)."""
     source: str = ""
     """The spec file (set by `load_spec`)."""
 
@@ -267,14 +281,15 @@ def _check(spec: StudySpec) -> None:
     check_choice("budget", spec.budget, spec.budgets)
     for name, budget in spec.budgets.items():
         _check_budget(spec, f"budgets.{name}", budget)
+    from hexrl.study.claims import KINDS as CLAIMS  # claims reads stats, which reads specs
+
     for i, claim in enumerate(spec.claims):
         where = f"claims[{i}]"
         check_choice(f"{where}.kind", claim.kind, CLAIMS)
-        for side in ("a", "b") if claim.kind != "first_above" else ("a",):
+        for side in ("a", "b") if CLAIMS[claim.kind].pair else ("a",):
             check_choice(f"{where}.{side}", getattr(claim, side), spec.algorithms)
         check_choice(f"{where}.metric", claim.metric, ["paper", "evaluated"])
-        needs = {"first_above": ("threshold",), "elites_above": ("low", "high")}
-        for key in needs.get(claim.kind, ()):
+        for key in CLAIMS[claim.kind].needs:
             if getattr(claim, key) is None:
                 raise ValueError(f"{where}: kind {claim.kind!r} needs {key}")
         if claim.kind == "elites_above" and claim.metric != "paper":

@@ -4,9 +4,16 @@ algorithm's median.
 
 Tests: the Wilcoxon signed-rank test the paper reports (replication i of one algorithm paired
 with replication i of the other, by seed order) and the Mann-Whitney U test (the right one for
-independent runs), each with n, the statistic, the p-value, the smallest p that n allows and
-an effect size (matched-pairs rank-biserial; Vargha-Delaney A), and a bootstrap confidence
-interval of the difference of medians.
+independent runs; exact where there are no ties), each with n, the statistic, the p-value, the
+smallest p that n allows and an effect size (matched-pairs rank-biserial; Vargha-Delaney A),
+a bootstrap confidence interval of the difference of medians, and spread tests (Brown-Forsythe,
+Fligner-Killeen).
+
+Beside the paper's medians and IQRs, what rliable (Agarwal et al., NeurIPS 2021) recommends,
+with scipy: the interquartile mean with a 95% bootstrap CI, the probability of improvement
+P(a > b) with its CI, and performance profiles (the fraction of runs above each distance). A
+study is one task, so rliable's stratified bootstrap (resampling runs within each task) is the
+plain bootstrap over runs here.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ from hexrl.study.spec import StudySpec
 
 VIEWS = ("paper", "evaluated")
 BOOTSTRAP_RESAMPLES = 9999
+PROFILE_POINTS = 41
+"""Distances at which a performance profile is evaluated, evenly over the runs' range."""
 
 
 def frame_grid(every: int, horizon: int) -> list[int]:
@@ -76,18 +85,23 @@ def mann_whitney(a: list[float], b: list[float]) -> dict[str, Any]:
         "n_b": len(y),
         "u": math.nan,
         "p": math.nan,
+        "method": None,
         "min_p": math.nan,
         "a12": math.nan,
     }
     if not x or not y:
         return out
-    result = st.mannwhitneyu(x, y, alternative="two-sided")
+    # Exact without ties (scipy's "auto" switches to the normal approximation above n = 8,
+    # whose floor for 10 and 10 runs is 1.8e-4 where the exact minimum is 1.1e-5).
+    method = "exact" if len(set(x) | set(y)) == len(x) + len(y) else "asymptotic"
+    result = st.mannwhitneyu(x, y, alternative="two-sided", method=method)
+    separated = range(len(x)), range(len(x), len(x) + len(y))
     out.update(
         u=float(result.statistic),
         p=float(result.pvalue),
-        # scipy's own p for completely separated samples of these sizes (exact for small
-        # samples, the normal approximation for larger ones, as for the test itself).
-        min_p=float(st.mannwhitneyu(range(len(x)), range(len(x), len(x) + len(y))).pvalue),
+        method=method,
+        # the p of completely separated samples of these sizes, by the same method
+        min_p=float(st.mannwhitneyu(*separated, alternative="two-sided", method=method).pvalue),
         a12=float(result.statistic) / (len(x) * len(y)),
     )
     return out
@@ -125,6 +139,108 @@ def median_difference(
     return out
 
 
+def spread(a: list[float], b: list[float]) -> dict[str, Any]:
+    """The spreads of a and b: IQRs, and the Brown-Forsythe (`levene(center="median")`) and
+    Fligner-Killeen tests of equal spread (NaN p with fewer than 3 values each)."""
+    x, y = _finite(a), _finite(b)
+    out = {"iqr_a": _iqr(x), "iqr_b": _iqr(y), "brown_forsythe_p": math.nan, "fligner_p": math.nan}
+    if len(x) > 2 and len(y) > 2 and (np.ptp(x) > 0 or np.ptp(y) > 0):  # see claims
+        out["brown_forsythe_p"] = float(st.levene(x, y, center="median").pvalue)
+        out["fligner_p"] = float(st.fligner(x, y).pvalue)
+    return out
+
+
+def iqm(values: list[float], *, seed: int = 0, confidence: float = 0.95) -> dict[str, Any]:
+    """The interquartile mean (the mean of the middle 50%, `trim_mean(x, 0.25)`) with a
+    percentile bootstrap interval over the runs."""
+    x = _finite(values)
+    out = {"value": math.nan, "ci_low": math.nan, "ci_high": math.nan, "n": len(x)}
+    if not len(x):
+        return out
+    out["value"] = float(st.trim_mean(x, 0.25))
+    if len(x) > 1:
+        result = st.bootstrap(
+            (x,),
+            lambda s, axis: st.trim_mean(s, 0.25, axis=axis),
+            **_bootstrap_options(seed, confidence),
+        )
+        out.update(
+            ci_low=float(result.confidence_interval.low),
+            ci_high=float(result.confidence_interval.high),
+        )
+    return out
+
+
+def improvement(a: list[float], b: list[float], *, seed: int = 0) -> dict[str, Any]:
+    """rliable's probability of improvement P(a > b) + ½ P(a = b) over pairs of runs, with a
+    percentile bootstrap interval (a and b resampled independently)."""
+    x, y = _finite(a), _finite(b)
+    out = {"value": math.nan, "ci_low": math.nan, "ci_high": math.nan}
+    if not len(x) or not len(y):
+        return out
+
+    def probability(p, q, axis):
+        p, q = np.moveaxis(p, axis, -1), np.moveaxis(q, axis, -1)
+        wins = (p[..., :, None] > q[..., None, :]) + 0.5 * (p[..., :, None] == q[..., None, :])
+        return wins.mean(axis=(-2, -1))
+
+    out["value"] = float(probability(x, y, -1))
+    if len(x) > 1 and len(y) > 1:
+        result = st.bootstrap((x, y), probability, paired=False, **_bootstrap_options(seed))
+        out.update(
+            ci_low=float(result.confidence_interval.low),
+            ci_high=float(result.confidence_interval.high),
+        )
+    return out
+
+
+def profile(values: dict[str, list[float]], *, seed: int = 0) -> dict[str, Any]:
+    """Performance profiles: for each algorithm, the fraction of its runs above each of
+    `PROFILE_POINTS` distances spanning every run's value (`tau`), with a 95% bootstrap band."""
+    finite = {name: _finite(v) for name, v in values.items()}
+    pooled = np.concatenate([v for v in finite.values() if len(v)] or [np.zeros(1)])
+    taus = np.linspace(pooled.min(), pooled.max(), PROFILE_POINTS)
+
+    def above(s, axis):  # [..., n] runs -> [tau, ...]: scipy wants the statistic's axes first
+        s = np.moveaxis(s, axis, -1)
+        return np.moveaxis((s[..., :, None] > taus).mean(axis=-2), -1, 0)
+
+    out: dict[str, Any] = {"tau": taus.tolist(), "algorithms": {}}
+    for name, x in finite.items():
+        if not len(x):
+            continue
+        fraction = above(x, -1)
+        low, high = fraction, fraction
+        if len(x) > 1 and np.ptp(x) > 0:
+            ci = st.bootstrap((x,), above, **_bootstrap_options(seed)).confidence_interval
+            low, high = ci.low, ci.high
+        out["algorithms"][name] = {
+            "fraction": fraction.tolist(),
+            "ci_low": np.asarray(low).tolist(),
+            "ci_high": np.asarray(high).tolist(),
+            "n": len(x),
+        }
+    return out
+
+
+def _bootstrap_options(seed: int, confidence: float = 0.95) -> dict[str, Any]:
+    return {
+        "vectorized": True,
+        "n_resamples": BOOTSTRAP_RESAMPLES,
+        "confidence_level": confidence,
+        "method": "percentile",
+        "rng": np.random.default_rng(seed),
+    }
+
+
+def _finite(values: list[float]) -> np.ndarray:
+    return np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=np.float64)
+
+
+def _iqr(x: np.ndarray) -> float:
+    return float(np.subtract(*np.percentile(x, [75, 25]))) if len(x) else math.nan
+
+
 def compare(a: list[float], b: list[float], *, seed: int = 0) -> dict[str, Any]:
     """Every test of a against b (values in replication order)."""
     return {
@@ -133,6 +249,10 @@ def compare(a: list[float], b: list[float], *, seed: int = 0) -> dict[str, Any]:
         "wilcoxon": wilcoxon(a, b),
         "mann_whitney": mann_whitney(a, b),
         "median_difference": median_difference(a, b, seed=seed),
+        "spread": spread(a, b),
+        "iqm_a": iqm(a, seed=seed),
+        "iqm_b": iqm(b, seed=seed),
+        "improvement": improvement(a, b, seed=seed),
     }
 
 
@@ -190,20 +310,29 @@ def phase_stats(
             "params": runs[0].run.params,
             "seeds": [r.run.seed for r in runs],
             "views": {},
+            # the torso's up axis after one episode of each run's final policy (poses.py)
+            "final_up": [(r.result or {}).get("final_up") for r in runs],
         }
         for view in VIEWS:
             metric = _metric(spec, name, view)
             if metric is None or not any(metric in r.series for r in runs):
                 continue
             at_first = [r.first(metric) for r in runs]
+            values = [[r.value_at(metric, f) for r in runs] for f in grid]
             entry["views"][view] = {
                 "metric": metric,
-                **_series(grid, [[r.value_at(metric, f) for r in runs] for f in grid]),
+                **_series(grid, values),
+                "runs": values,
                 "horizon": {
                     **summary([r.value_at(metric, horizon) for r in runs]),
                     "values": [r.value_at(metric, horizon) for r in runs],
                 },
-                "first": {**summary([v for _, v in at_first]), "frames": [f for f, _ in at_first]},
+                "first": {
+                    **summary([v for _, v in at_first]),
+                    "frames": [f for f, _ in at_first],
+                    "values": [v for _, v in at_first],
+                },
+                "falls": [_falls(r, metric, horizon) for r in runs],
             }
         algorithms[name] = entry
     tests = []
@@ -248,14 +377,38 @@ def phase_stats(
                 "metric": algorithms[b]["views"]["paper"]["metric"],
                 "threshold": threshold,
                 **_series(grid, counts),
+                "runs": counts,
             }
+    configs = {}  # every config's values at the horizon: the finalists, not only the reported
+    for name in chosen:
+        metric = _metric(spec, name, "paper")
+        mine = [r for r in records if r.run.algorithm == name]
+        configs[name] = {
+            c: [r.value_at(metric, horizon) for r in _by_seed(mine) if r.run.config_id == c]
+            for c in sorted({r.run.config_id for r in mine})
+        }
+    paper = {
+        name: entry["views"]["paper"]["horizon"]["values"]
+        for name, entry in algorithms.items()
+        if "paper" in entry["views"]
+    }
     return {
         "horizon": horizon,
         "grid": grid,
         "algorithms": algorithms,
         "tests": tests,
         "elites_above": elites,
+        "configs": configs,
+        "profile": profile(paper, seed=spec.seed),
     }
+
+
+def _falls(record: RunRecord, metric: str, horizon: int) -> list[float]:
+    """How far each logged value of `metric` fell below the one before it (up to `horizon`),
+    for every fall."""
+    at, values = record.series.get(metric, (np.zeros(0), np.zeros(0)))
+    kept = values[at <= horizon]
+    return [float(d) for d in -np.diff(kept) if d > 0]
 
 
 def search_stats(spec: StudySpec, records: list[RunRecord], horizon: int) -> dict[str, Any]:

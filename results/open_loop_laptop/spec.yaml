@@ -126,6 +126,7 @@ claims:
 - kind: greater
   text: "Open loop, MAP-Elites walks further than PPO (\xA74.1: medians of 3 vs 1.5\
     \ m)"
+  note: ''
   a: map_elites
   b: ppo
   metric: paper
@@ -137,9 +138,13 @@ claims:
   threshold: null
   low: null
   high: null
+  param: null
 - kind: first_above
   text: "The best-fit individual after the first generation performs above 1.5 m (\xA7\
     4.1)"
+  note: 'The verdict is about hexrl''s settings, which the paper does not state: genes
+    mapped to [-5, 5], a random start of 2 x 200 genomes, and a first log that holds
+    that random start alone, before any mutation.'
   a: map_elites
   b: ppo
   metric: paper
@@ -151,8 +156,10 @@ claims:
   threshold: 1.5
   low: null
   high: null
+  param: null
 - kind: narrower
-  text: MAP-Elites is more robust across seeds (abstract)
+  text: MAP-Elites is more robust across seeds (abstract; Discussion)
+  note: ''
   a: map_elites
   b: ppo
   metric: paper
@@ -164,6 +171,101 @@ claims:
   threshold: null
   low: null
   high: null
+  param: null
+- kind: improves_longer
+  text: "MAP-Elites tends to increase the performance over longer horizons than PPO\
+    \ (\xA74.1)"
+  note: ''
+  a: map_elites
+  b: ppo
+  metric: paper
+  paper_frames: 255000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: null
+- kind: fewer_drops
+  text: PPO was subject to oscillations and drops during the training; MAP-Elites'
+    best never drops (Discussion)
+  note: ''
+  a: map_elites
+  b: ppo
+  metric: paper
+  paper_frames: 0
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: 0.2
+  low: null
+  high: null
+  param: null
+- kind: narrower_configs
+  text: MAP-Elites is more robust across hyper-parameters (abstract; Discussion)
+  note: ''
+  a: map_elites
+  b: ppo
+  metric: paper
+  paper_frames: 75000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: null
+- kind: increases_with
+  text: PPO is less robust especially for small batch sizes (Discussion)
+  note: ''
+  a: ppo
+  b: ppo
+  metric: paper
+  paper_frames: 75000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: algorithm.frames_per_batch
+- kind: tips_over_more
+  text: "Open-loop PPO's gaits quite often flip the hexapod over and walk upside-down,\
+    \ the \"tip-over\" gait (\xA74.1; Discussion)"
+  note: ''
+  a: ppo
+  b: map_elites
+  metric: paper
+  paper_frames: 255000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: null
+- kind: all_below
+  text: None of the PPO configs on the long horizon was statistically competitive
+    against MAP-Elites (Discussion)
+  note: ''
+  a: map_elites
+  b: ppo
+  metric: paper
+  paper_frames: 255000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: null
 budgets:
   smoke:
     search:

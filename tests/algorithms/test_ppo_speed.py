@@ -103,15 +103,18 @@ def test_the_compiled_update_is_the_eager_update(make_ppo):
 
 @pytest.mark.slow
 def test_a_process_compiles_the_update_of_ppo_after_ppo(make_ppo):
-    # Dynamo compiles one code object at most 8 times, and fullgraph makes the ninth an error:
-    # a study's worker trains many PPOs in one process.
+    # Dynamo compiles one code object at most `recompile_limit` times (8), and fullgraph makes
+    # the next an error: a study's worker trains many PPOs in one process. With the limit at 2
+    # (so that the test compiles 3 times, not 9) the third PPO is the one past it.
+    import torch._dynamo.config
     from torch._dynamo.utils import counters
 
     batch = _minibatch()
     before = counters["stats"]["unique_graphs"]
-    for k in range(9):
-        make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._update(batch.clone())
-    assert counters["stats"]["unique_graphs"] - before == 9
+    with torch._dynamo.config.patch(recompile_limit=2):
+        for k in range(3):
+            make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._update(batch.clone())
+    assert counters["stats"]["unique_graphs"] - before == 3
 
 
 @pytest.mark.slow

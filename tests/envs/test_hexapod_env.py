@@ -233,3 +233,24 @@ def test_ground_only_contact_changes_the_flags_not_the_physics(make_hexapod):
         ValueError, match=r"contact must be one of \['any', 'ground'\], got 'floor'"
     ):
         make_hexapod(contact="floor")
+
+
+def test_up_is_the_torsos_up_axis_and_a_key_of_the_contract():
+    import math
+
+    import hexrl
+    from hexrl.envs.contract import up_key
+    from hexrl.envs.physics import torso_up
+
+    env = hexrl.make_env("hexapod", controller="closed_loop", num_envs=2, seed=0)
+    assert up_key(env) == "up" and env.observation_spec["up"].shape == (2, 1)
+    assert env.reset()["up"].tolist() == [[1.0], [1.0]]  # the torso starts level
+    qpos = torch.zeros(4, 25, dtype=torch.float64)
+    half = math.pi / 4  # rotations by pi / 2 and pi about x: on its side, upside down
+    qpos[:, 3:7] = torch.tensor(
+        [[1, 0, 0, 0], [math.cos(half), math.sin(half), 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]],
+        dtype=torch.float64,
+    )
+    assert torso_up(qpos).tolist() == pytest.approx([1.0, 0.0, -1.0, -1.0], abs=1e-7)
+    td = env.rollout(5, break_when_any_done=False)
+    assert torch.equal(td["next", "up"][:, -1, 0], torso_up(env.backend.qpos))

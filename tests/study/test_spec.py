@@ -188,3 +188,34 @@ def test_an_algorithm_from_a_plugin_can_be_studied(tmp_path, monkeypatch):
     path.write_text(text)
     spec = load_spec(path)
     assert "hill_climber" in spec.algorithms and spec.base_config("hill_climber") == base
+
+
+def test_a_continued_study_takes_the_specs_claims_and_refuses_other_changes(tmp_path):
+    import dataclasses
+
+    import yaml
+
+    from hexrl.study.execute import StudyError, check_spec
+
+    spec = load_spec(OPEN, ["budget=laptop"])
+    check_spec(tmp_path, spec, "hexrl study open_loop.yaml budget=laptop")
+    claims = [*spec.claims, dataclasses.replace(spec.claims[0], kind="fewer_drops", threshold=0.5)]
+    check_spec(tmp_path, dataclasses.replace(spec, claims=claims), "another command")
+    recorded = yaml.safe_load((tmp_path / "spec.yaml").read_text())
+    assert recorded["claims"][-1]["kind"] == "fewer_drops"
+    assert recorded["command"] == "hexrl study open_loop.yaml budget=laptop"
+    with pytest.raises(StudyError, match=r"keys that differ: \['seed'\]"):
+        check_spec(tmp_path, dataclasses.replace(spec, seed=1), "")
+
+
+def test_the_custom_study_of_docs_study_md_loads_and_plans(tmp_path):
+    from hexrl.study.plan import plan_search
+
+    text = (Path(__file__).parents[2] / "docs" / "study.md").read_text()
+    block = text.split("## A custom study", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "ant.yaml").write_text(block)
+    for budget, runs in (("smoke", 6), ("laptop", 18)):
+        spec = load_spec(tmp_path / "ant.yaml", [f"budget={budget}"])
+        assert set(spec.algorithms) == {"map_elites", "random_search"}
+        assert spec.base_config("map_elites").name == "ant.yaml"
+        assert len(plan_search(spec).runs) == runs

@@ -189,19 +189,6 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     assert len(sessions) == 2 and all(s["end"] >= s["start"] for s in sessions)
 
 
-def test_the_closed_loop_smoke_study_counts_elites_above_ppos_median(tmp_path):
-    study_dir = tmp_path / "closed"
-    _study(str(SPECS / "closed_loop.yaml"), f"study_dir={study_dir}")
-    stats = json.loads((study_dir / "stats.json").read_text())
-    entry = stats["phases"]["final"]["elites_above"]["map_elites>ppo"]
-    assert len(entry["median"]) == len(entry["frames"]) == len(entry["threshold"])
-    # Archive records land on the grid: a count at every frame PPO has a median.
-    assert entry["median"] and all(m is not None and m >= 0 for m in entry["median"])
-    report = (study_dir / "report.md").read_text()
-    assert "p = 0.0006" in report and "the paper's 3 to 25." in report
-    assert "the median over the runs of MAP-Elites of the elites above PPO's median" in report
-
-
 def test_a_study_directory_holding_another_spec_is_refused(smoke):
     before = (smoke / "spec.yaml").read_text()
     out = _study(OPEN, "budget=smoke", "seed=1", f"study_dir={smoke}", check=False)

@@ -58,6 +58,16 @@ claims:
     a: map_elites
     b: ppo
     paper_frames: 1_600_000_000
+  - kind: overtakes
+    text: "PPO ascends quicker; MAP-Elites needs a longer horizon to dominate (§4.2; Discussion)"
+    a: map_elites
+    b: ppo
+    paper_frames: 1_600_000_000
+  - kind: narrower_configs
+    text: "After 533M frames MAP-Elites' configs vary less than PPO's (§4.2, Fig. 2 left)"
+    a: map_elites
+    b: ppo
+    paper_frames: 533_000_000
 budgets:
   smoke:
     note: >-

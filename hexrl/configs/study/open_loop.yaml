@@ -52,8 +52,42 @@ claims:
     text: "The best-fit individual after the first generation performs above 1.5 m (§4.1)"
     a: map_elites
     threshold: 1.5
+    note: >-
+      The verdict is about hexrl's settings, which the paper does not state: genes mapped to
+      [-5, 5], a random start of 2 x 200 genomes, and a first log that holds that random start
+      alone, before any mutation.
   - kind: narrower
-    text: "MAP-Elites is more robust across seeds (abstract)"
+    text: "MAP-Elites is more robust across seeds (abstract; Discussion)"
+    a: map_elites
+    b: ppo
+    paper_frames: 255_000_000
+  - kind: improves_longer
+    text: "MAP-Elites tends to increase the performance over longer horizons than PPO (§4.1)"
+    a: map_elites
+    b: ppo
+    paper_frames: 255_000_000
+  - kind: fewer_drops
+    text: "PPO was subject to oscillations and drops during the training; MAP-Elites' best never drops (Discussion)"
+    a: map_elites
+    b: ppo
+    threshold: 0.2               # hexrl's definition of a drop: a fall of more than 0.2 m between logs
+  - kind: narrower_configs
+    text: "MAP-Elites is more robust across hyper-parameters (abstract; Discussion)"
+    a: map_elites
+    b: ppo
+    paper_frames: 75_000_000
+  - kind: increases_with
+    text: "PPO is less robust especially for small batch sizes (Discussion)"
+    a: ppo
+    param: algorithm.frames_per_batch
+    paper_frames: 75_000_000
+  - kind: tips_over_more
+    text: "Open-loop PPO's gaits quite often flip the hexapod over and walk upside-down, the \"tip-over\" gait (§4.1; Discussion)"
+    a: ppo
+    b: map_elites
+    paper_frames: 255_000_000
+  - kind: all_below
+    text: "None of the PPO configs on the long horizon was statistically competitive against MAP-Elites (Discussion)"
     a: map_elites
     b: ppo
     paper_frames: 255_000_000

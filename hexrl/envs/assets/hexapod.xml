@@ -1,5 +1,6 @@
 <!--
-The 18-DoF hexapod of Brych & Cully (hexapod_v2.urdf, robot "pexod"), rebuilt for MuJoCo.
+The 18-DoF hexapod of the lab's code (ppo_cpp's hexapod_v2.urdf, robot "pexod"), rebuilt for
+MuJoCo. The paper's text says only that its model "is designed to resemble a physical robot".
 
 Geometry, masses and inertias are the URDF's collision boxes, foot spheres and inertials
 (shared/reference/hexapod-facts.md §1). +x is forward, +y left; legs are numbered 0..5 from
@@ -27,7 +28,7 @@ Choices made where DART and MuJoCo differ, each checked by tests/envs/test_model
   large target steps are limited by the 4 N m force limit instead.
 - Contacts: friction 1 (sliding), pyramidal cone as DART's boxed friction, condim 3, default
   solref. Every robot geom collides with every non-adjacent body (MuJoCo filters parent-child
-  pairs, as DART does), so leg-leg and femur-body collisions happen as in the paper.
+  pairs, as DART does), so leg-leg and femur-body collisions happen as in the lab's DART setup.
 - warmstart is disabled: mujoco.rollout zeroes the solver warmstart at each call, so with it on,
   stepping one control step per call and running a whole episode in one call would differ in the
   last bits. Disabled, they are bitwise equal, at no measurable cost.

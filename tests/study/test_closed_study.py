@@ -1,0 +1,28 @@
+"""The closed-loop smoke study end to end, in a file of its own so that pytest-xdist's
+`--dist loadfile` can run it beside the open-loop ones."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.study.test_study import SPECS, _study
+
+pytestmark = pytest.mark.slow
+
+
+def test_the_closed_loop_smoke_study_counts_elites_above_ppos_median(tmp_path):
+    study_dir = tmp_path / "closed"
+    # The final phase alone (6 runs, not 16): the open-loop smoke study covers the search.
+    _study(str(SPECS / "closed_loop.yaml"), "budgets.smoke.search=null",
+           "budgets.smoke.final.select=base", f"study_dir={study_dir}")  # fmt: skip
+    stats = json.loads((study_dir / "stats.json").read_text())
+    entry = stats["phases"]["final"]["elites_above"]["map_elites>ppo"]
+    assert len(entry["median"]) == len(entry["frames"]) == len(entry["threshold"])
+    # Archive records land on the grid: a count at every frame PPO has a median.
+    assert entry["median"] and all(m is not None and m >= 0 for m in entry["median"])
+    report = (study_dir / "report.md").read_text()
+    assert "p = 0.0006" in report and "the paper's 3 to 25." in report
+    assert "the runs of MAP-Elites hold a median of" in report
+    assert "elites above PPO's median (`train/distance_mean`" in report
