@@ -13,7 +13,7 @@ SPECS = Path(__file__).parents[2] / "configs" / "study"
 OPEN = SPECS / "open_loop.yaml"
 
 
-@pytest.mark.parametrize("budget", ["smoke", "laptop", "paper"])
+@pytest.mark.parametrize("budget", ["smoke", "laptop", "laptop_search", "paper"])
 @pytest.mark.parametrize("name", ["open_loop", "closed_loop"])
 def test_shipped_specs_load_at_every_budget(name, budget):
     spec = load_spec(SPECS / f"{name}.yaml", [f"budget={budget}"])
@@ -65,7 +65,7 @@ def _edited(tmp_path, old: str, new: str) -> Path:
             "algorithms.map_elites.search.algorithm.bins.values must list at least one option",
         ),
         ("{kind: uniform, low: 0.0", "{kind: uniformly, low: 0.0", "did you mean 'uniform'?"),
-        ("budget: smoke", "budget: tiny", "budget must be one of ['smoke', 'laptop', 'paper']"),
+        ("budget: smoke", "budget: tiny", "budget must be one of ['smoke', 'laptop', 'laptop_search', 'paper']"),
     ],
 )
 def test_bad_specs_name_the_file_and_the_key(tmp_path, old, new, message):

@@ -95,6 +95,19 @@ budgets:
     final: {frames: 1_998_000, select: base, replications: 10}
     log_every: 333_000            # 5 generations of 200
     checkpoint_every: 666_000
+  laptop_search:
+    note: >-
+      The paper's two phases at laptop size: 16 sampled PPO configs and 8 MAP-Elites configs
+      (random search: its one config) x 2 seeds at 666 k frames, then the best config of each
+      by median on 10 fresh seeds at 1.33 M frames (the paper: 50 configs x 3 seeds at 533 M,
+      then the best x 20 seeds at 1.6 B).
+    search:
+      frames: 666_000
+      configs: {map_elites: 8, ppo: 16, random_search: 1}
+      replications: {map_elites: 2, ppo: 2, random_search: 2}
+    final: {frames: 1_332_000, select: best, top: 1, replications: 10}
+    log_every: 133_200            # 2 generations of 200 (the random start), then every 2
+    checkpoint_every: 666_000
   paper:
     note: >-
       The paper's counts (§4.2): about 2,800 hours of this 2-core machine by the dry run.

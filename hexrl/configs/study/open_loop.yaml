@@ -118,6 +118,19 @@ budgets:
     final: {frames: 2_997_000, select: base, replications: 10}
     log_every: 333_000            # 5 generations of 200
     checkpoint_every: 999_000
+  laptop_search:
+    note: >-
+      The paper's two phases at laptop size: 16 sampled PPO configs and 8 MAP-Elites configs
+      (random search: its one config) x 2 seeds at 666 k frames, then the best config of each
+      by median on 10 fresh seeds at 1.5 M frames (the paper: 370 and 220 configs at 75 M,
+      then the best 4 x 20 seeds at 255 M).
+    search:
+      frames: 666_000
+      configs: {map_elites: 8, ppo: 16, random_search: 1}
+      replications: {map_elites: 2, ppo: 2, random_search: 2}
+    final: {frames: 1_498_500, select: best, top: 1, replications: 10}
+    log_every: 133_200            # 2 generations of 200 (the random start), then every 2
+    checkpoint_every: 499_500
   paper:
     note: >-
       The paper's counts (§4.1): about 2,500 hours of this 2-core machine by the dry run.
