@@ -97,23 +97,26 @@ def _finite(values: list[float | None]) -> list[float]:
     return [float(v) for v in values if v is not None and math.isfinite(v)]
 
 
-def _f(x: float | None, digits: int = 3) -> str:
+def number(x: float | None, digits: int = 3) -> str:
+    """`x` with `digits` decimals; "n/a" for None or NaN (as reports print numbers)."""
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def _p(x: float | None) -> str:
+def p_value(x: float | None) -> str:
+    """A p-value to 2 significant digits; "n/a" for None or NaN."""
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.2g}"
 
 
-def _frames(f: int) -> str:
+def frames_text(f: int) -> str:
+    """Frames in millions or billions: "3 M", "1.6 B"."""
     return f"{f / 1e9:g} B" if f >= 1e9 else f"{f / 1e6:g} M"
 
 
 def _reach(claim: Claim, horizon: int) -> str:
     if claim.paper_frames and horizon < claim.paper_frames:
         return (
-            f" The paper's numbers are at {_frames(claim.paper_frames)} frames, this study's "
-            f"at {_frames(horizon)}: the test is about these frames."
+            f" The paper's numbers are at {frames_text(claim.paper_frames)} frames, this study's "
+            f"at {frames_text(horizon)}: the test is about these frames."
         )
     return ""
 
@@ -196,15 +199,16 @@ def greater(claim: Claim, ctx: Context) -> Verdict:
     ]
     w = st.wilcoxon(*zip(*pairs, strict=True)).pvalue if len(pairs) > 1 else math.nan
     numbers = (
-        f"{ctx.label(claim.a)} {_f(ma)} m (`{va['metric']}`) vs {ctx.label(claim.b)} {_f(mb)} m "
+        f"{ctx.label(claim.a)} {number(ma)} m (`{va['metric']}`) vs {ctx.label(claim.b)} "
+        f"{number(mb)} m "
         f"(`{vb['metric']}`) at {horizon:,} frames (medians, n = {len(a)} and {len(b)})"
     )
     u, cannot = _two_samples(claim, ctx, a, b, numbers)
     if cannot is not None:
         return cannot
     text = (
-        f"{numbers}; Mann-Whitney ({u['method']}) p = {_p(u['p'])}, A = {u['a12']:.2f}; "
-        f"the paper's Wilcoxon p = {_p(w)}.{_reach(claim, horizon)}"
+        f"{numbers}; Mann-Whitney ({u['method']}) p = {p_value(u['p'])}, A = {u['a12']:.2f}; "
+        f"the paper's Wilcoxon p = {p_value(w)}.{_reach(claim, horizon)}"
     )
     return _decide(u["p"], ma - mb, text)
 
@@ -247,8 +251,8 @@ def _spread(
     text = (
         f"inter-quartile ranges of {what} at {at}: {ctx.label(claim.a)} {iqr_a:.3f} m, "
         f"{ctx.label(claim.b)} {iqr_b:.3f} m ({rel_a:.2f} and {rel_b:.2f} of their medians; "
-        f"n = {len(a)} and {len(b)}); Brown-Forsythe p = {_p(bf)}, Fligner-Killeen "
-        f"p = {_p(fk)}.{reach}"
+        f"n = {len(a)} and {len(b)}); Brown-Forsythe p = {p_value(bf)}, Fligner-Killeen "
+        f"p = {p_value(fk)}.{reach}"
     )
     return _decide(bf, iqr_b - iqr_a, text)
 
@@ -266,8 +270,8 @@ def first_above(claim: Claim, ctx: Context) -> Verdict:
     at = sorted(set(first["frames"]))
     where = (
         f"the first logged `{view['metric']}` of {ctx.label(claim.a)} (at "
-        f"{', '.join(f'{f:,}' for f in at)} frames): median {_f(first['median'])} m, "
-        f"quartiles {_f(first['q1'])}-{_f(first['q3'])}, n = {first['n']}, against "
+        f"{', '.join(f'{f:,}' for f in at)} frames): median {number(first['median'])} m, "
+        f"quartiles {number(first['q1'])}-{number(first['q3'])}, n = {first['n']}, against "
         f"{claim.threshold:g} m"
     )
     d = [v - claim.threshold for v in values if v != claim.threshold]
@@ -280,7 +284,7 @@ def first_above(claim: Claim, ctx: Context) -> Verdict:
     return _decide(
         p,
         first["median"] - claim.threshold,
-        f"{where}; Wilcoxon signed-rank p = {_p(p)}.",
+        f"{where}; Wilcoxon signed-rank p = {p_value(p)}.",
     )
 
 
@@ -325,13 +329,16 @@ def elites_above(claim: Claim, ctx: Context) -> Verdict:
     above_low, below_high = one_sided(claim.low, "greater"), one_sided(claim.high, "less")
     under_low, over_high = one_sided(claim.low, "less"), one_sided(claim.high, "greater")
     tests = (
-        f" One-sided Wilcoxon signed-rank: above {claim.low:g} p = {_p(above_low)}, below "
-        f"{claim.high:g} p = {_p(below_high)}.{_reach(claim, horizon)}"
+        f" One-sided Wilcoxon signed-rank: above {claim.low:g} p = {p_value(above_low)}, below "
+        f"{claim.high:g} p = {p_value(below_high)}.{_reach(claim, horizon)}"
     )
     if above_low < ALPHA and below_high < ALPHA:
         return Verdict("supported", text + tests)
     if under_low < ALPHA or over_high < ALPHA:
-        side = f"below {claim.low:g} p = {_p(under_low)}, above {claim.high:g} p = {_p(over_high)}"
+        side = (
+            f"below {claim.low:g} p = {p_value(under_low)}, above {claim.high:g} "
+            f"p = {p_value(over_high)}"
+        )
         return Verdict(
             "contradicted",
             f"{text} One-sided Wilcoxon signed-rank: {side}.{_reach(claim, horizon)}",
@@ -379,7 +386,7 @@ def overtakes(claim: Claim, ctx: Context) -> Verdict:
     text = (
         "; ".join(
             f"at {f:,} frames {ctx.label(claim.a)} {ma:.3f} m vs {ctx.label(claim.b)} "
-            f"{mb:.3f} m, Holm p = {_p(p)}"
+            f"{mb:.3f} m, Holm p = {p_value(p)}"
             for (f, ma, mb, _), p in zip(rows, adjusted, strict=True)
         )
         + f" (medians of `{va['metric']}` / `{vb['metric']}`). "
@@ -430,8 +437,8 @@ def improves_longer(claim: Claim, ctx: Context) -> Verdict:
     ga, gb = gains["a"], gains["b"]
     what = (
         f"gains from {grid[half]:,} to {grid[-1]:,} frames: {ctx.label(claim.a)} median "
-        f"{_f(float(np.median(ga)) if ga else None)} m, {ctx.label(claim.b)} "
-        f"{_f(float(np.median(gb)) if gb else None)} m (n = {len(ga)} and {len(gb)})"
+        f"{number(float(np.median(ga)) if ga else None)} m, {ctx.label(claim.b)} "
+        f"{number(float(np.median(gb)) if gb else None)} m (n = {len(ga)} and {len(gb)})"
     )
     u, cannot = _two_samples(claim, ctx, ga, gb, what)
     if cannot is not None:
@@ -439,7 +446,7 @@ def improves_longer(claim: Claim, ctx: Context) -> Verdict:
     return _decide(
         u["p"],
         float(np.median(ga) - np.median(gb)),
-        f"{what}; Mann-Whitney ({u['method']}) p = {_p(u['p'])}.{_reach(claim, grid[-1])}",
+        f"{what}; Mann-Whitney ({u['method']}) p = {p_value(u['p'])}.{_reach(claim, grid[-1])}",
     )
 
 
@@ -457,9 +464,9 @@ def fewer_drops(claim: Claim, ctx: Context) -> Verdict:
     ca, cb = counts["a"], counts["b"]
     what = (
         f"drops of more than {claim.threshold:g} m between consecutive logs: "
-        f"{ctx.label(claim.a)} median {_f(float(np.median(ca)), 1)} per run (total "
+        f"{ctx.label(claim.a)} median {number(float(np.median(ca)), 1)} per run (total "
         f"{sum(ca):g}, runs with none {sum(c == 0 for c in ca)} of {len(ca)}), "
-        f"{ctx.label(claim.b)} median {_f(float(np.median(cb)), 1)} (total {sum(cb):g}, none "
+        f"{ctx.label(claim.b)} median {number(float(np.median(cb)), 1)} (total {sum(cb):g}, none "
         f"in {sum(c == 0 for c in cb)} of {len(cb)})"
     )
     if not ca or not cb:
@@ -470,7 +477,7 @@ def fewer_drops(claim: Claim, ctx: Context) -> Verdict:
     return _decide(
         u["p"],
         float(np.mean(cb) - np.mean(ca)),
-        f"{what}; Mann-Whitney ({u['method']}) p = {_p(u['p'])}.",
+        f"{what}; Mann-Whitney ({u['method']}) p = {p_value(u['p'])}.",
     )
 
 
@@ -498,7 +505,7 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
         if len(ea) >= SPREAD_MIN and len(eb) >= SPREAD_MIN:
             earlier.append(
                 f"at {f:,} frames IQRs {_iqr(ea):.3f} vs {_iqr(eb):.3f} m, "
-                f"Brown-Forsythe p = {_p(st.levene(ea, eb, center='median').pvalue)}"
+                f"Brown-Forsythe p = {p_value(st.levene(ea, eb, center='median').pvalue)}"
             )
     return _spread(
         claim,
@@ -549,7 +556,7 @@ def increases_with(claim: Claim, ctx: Context) -> Verdict:
     return _decide(
         float(p),
         float(rho),
-        f"Spearman rho = {rho:.2f}, p = {_p(float(p))} over "
+        f"Spearman rho = {rho:.2f}, p = {p_value(float(p))} over "
         f"{len(pairs)} configs at {search['configs']['frames'][-1]:,} frames; the "
         f"median of the per-config medians by {claim.param}: {by}.",
     )
@@ -586,7 +593,8 @@ def all_below(claim: Claim, ctx: Context) -> Verdict:
         f"{ctx.label(claim.a)} {ma:.3f} m against {ctx.label(claim.b)}'s finalists at "
         f"{horizon:,} frames: "
         + "; ".join(
-            f"{c} {m:.3f} m, Holm p = {_p(p)}" for (c, m, _), p in zip(rows, adjusted, strict=True)
+            f"{c} {m:.3f} m, Holm p = {p_value(p)}"
+            for (c, m, _), p in zip(rows, adjusted, strict=True)
         )
         + "."
     )
@@ -626,6 +634,7 @@ def tips_over_more(claim: Claim, ctx: Context) -> Verdict:
     text = (
         f"final policies upside down after one episode (torso's up axis below the "
         f"horizontal): {ctx.label(claim.a)} {ka} of {na}, {ctx.label(claim.b)} {kb} of {nb} at "
-        f"{final['horizon']:,} frames; Fisher's exact p = {_p(p)}.{_reach(claim, final['horizon'])}"
+        f"{final['horizon']:,} frames; Fisher's exact p = {p_value(p)}."
+        f"{_reach(claim, final['horizon'])}"
     )
     return _decide(p, ka / na - kb / nb, text)

@@ -16,13 +16,7 @@ from typing import Any
 
 from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
-from hexrl.study.claims import (
-    ALPHA,
-    _f,
-    _frames,
-    _p,
-    judge,
-)  # _f, _p: numbers as verdicts print them
+from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value
 from hexrl.study.plan import Plan
 from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
@@ -187,7 +181,7 @@ def render(
                 h = v["horizon"]
                 lines.append(
                     f"| {labels[name]} | {entry['config_id']} | {view} | `{v['metric']}` "
-                    f"| {h['n']} | {_f(h['median'])} | {_f(h['q1'])}-{_f(h['q3'])} |"
+                    f"| {h['n']} | {number(h['median'])} | {number(h['q1'])}-{number(h['q3'])} |"
                 )
         lines += [
             "",
@@ -207,10 +201,10 @@ def render(
             w, u, d = t["wilcoxon"], t["mann_whitney"], t["median_difference"]
             lines.append(
                 f"| {labels[t['a']]} vs {labels[t['b']]} | {t['view']} | {w['n']}, "
-                f"{_f(w['statistic'], 1)}, {_p(w['p'])} ({_p(w['min_p'])}), "
-                f"{_f(w['rank_biserial'], 2)} | {_f(u['u'], 1)}, {_p(u['p'])} ({_p(u['min_p'])}, "
-                f"{u['method']}), {_f(u['a12'], 2)} | {_f(d['value'])} [{_f(d['ci_low'])}, "
-                f"{_f(d['ci_high'])}] |"
+                f"{number(w['statistic'], 1)}, {p_value(w['p'])} ({p_value(w['min_p'])}), "
+                f"{number(w['rank_biserial'], 2)} | {number(u['u'], 1)}, {p_value(u['p'])} "
+                f"({p_value(u['min_p'])}, {u['method']}), {number(u['a12'], 2)} | "
+                f"{number(d['value'])} [{number(d['ci_low'])}, {number(d['ci_high'])}] |"
             )
         lines += [
             "",
@@ -230,8 +224,8 @@ def render(
             ia, ib, pi, s = t["iqm_a"], t["iqm_b"], t["improvement"], t["spread"]
             lines.append(
                 f"| {labels[t['a']]} vs {labels[t['b']]} | {t['view']} | {_ci(ia)} | "
-                f"{_ci(ib)} | {_ci(pi, 2)} | {_f(s['iqr_a'])}, {_f(s['iqr_b'])}; "
-                f"{_p(s['brown_forsythe_p'])}, {_p(s['fligner_p'])} |"
+                f"{_ci(ib)} | {_ci(pi, 2)} | {number(s['iqr_a'])}, {number(s['iqr_b'])}; "
+                f"{p_value(s['brown_forsythe_p'])}, {p_value(s['fligner_p'])} |"
             )
         lines += [
             "",
@@ -290,8 +284,8 @@ def _value(v: Any) -> str:
 
 def _ci(entry: dict[str, Any], digits: int = 3) -> str:
     return (
-        f"{_f(entry['value'], digits)} [{_f(entry['ci_low'], digits)}, "
-        f"{_f(entry['ci_high'], digits)}]"
+        f"{number(entry['value'], digits)} [{number(entry['ci_low'], digits)}, "
+        f"{number(entry['ci_high'], digits)}]"
     )
 
 
@@ -308,7 +302,7 @@ def _paper_numbers(claim: Claim) -> str:
     if claim.low is not None:
         parts.append(f"{claim.low:g} to {claim.high:g} elites")
     if claim.paper_frames:
-        parts.append(f"at {_frames(claim.paper_frames)} frames")
+        parts.append(f"at {frames_text(claim.paper_frames)} frames")
     return ", ".join(parts) or "-"
 
 
@@ -421,7 +415,9 @@ def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
         for c in configs[:10]:
             values = ", ".join(f"{k}={_value(v)}" for k, v in c["params"].items()) or "(base)"
             lines.append(
-                f"| {c['config_id']} | {values} | " + " | ".join(_f(m) for m in c["medians"]) + " |"
+                f"| {c['config_id']} | {values} | "
+                + " | ".join(number(m) for m in c["medians"])
+                + " |"
             )
         lines.append("")
     return lines
