@@ -65,7 +65,11 @@ def _edited(tmp_path, old: str, new: str) -> Path:
             "algorithms.map_elites.search.algorithm.bins.values must list at least one option",
         ),
         ("{kind: uniform, low: 0.0", "{kind: uniformly, low: 0.0", "did you mean 'uniform'?"),
-        ("budget: smoke", "budget: tiny", "budget must be one of ['smoke', 'laptop', 'laptop_search', 'paper']"),
+        (
+            "budget: smoke",
+            "budget: tiny",
+            "budget must be one of ['smoke', 'laptop', 'laptop_search', 'paper']",
+        ),
     ],
 )
 def test_bad_specs_name_the_file_and_the_key(tmp_path, old, new, message):
