@@ -75,12 +75,16 @@ def write_all(
 def _record_final_poses(study_dir: Path, records: list[RunRecord]) -> None:
     """Replays each finished final-phase run without a `final_up` in its `result.json` once,
     and adds it there (`hexrl.study.poses`)."""
+    from hexrl.checkpoint import CheckpointError
     from hexrl.study.poses import final_up
 
     for r in records:
         if r.run.phase != "final" or r.result is None or "final_up" in r.result:
             continue
-        r.result["final_up"] = final_up(study_dir / r.run.run_dir)
+        try:
+            r.result["final_up"] = final_up(study_dir / r.run.run_dir)
+        except CheckpointError:  # kept without a policy (neither checkpoints nor final.pt)
+            continue
         text = json.dumps(r.result, indent=1)
         write_atomic(
             study_dir / r.run.run_dir / "result.json", lambda f, t=text: f.write(t.encode())

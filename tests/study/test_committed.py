@@ -59,3 +59,22 @@ def test_an_open_loop_map_elites_run_replays_its_best_distance(study, capsys):
     assert main(["evaluate", str(run_dir), "--episodes", "1"]) == 0
     distance = float(capsys.readouterr().out.splitlines()[-1].split()[2])
     assert distance == pytest.approx(result["metrics"]["train/best_distance"], abs=5e-4)
+
+
+def test_each_final_pose_is_replayed_once_and_a_run_without_a_policy_is_left_out(tmp_path):
+    study = next(s for s in STUDIES if s.name == "closed_loop_laptop")
+    copy = Path(shutil.copytree(study, tmp_path / study.name))
+    ppo = copy / "final" / "ppo" / "base"
+    kept = json.loads((study / "final" / "ppo" / "base" / "seed0" / "result.json").read_text())
+    for seed, drop_policy in ((0, False), (1, True)):
+        result = json.loads((ppo / f"seed{seed}" / "result.json").read_text())
+        del result["final_up"]
+        (ppo / f"seed{seed}" / "result.json").write_text(json.dumps(result, indent=1))
+        if drop_policy:
+            (ppo / f"seed{seed}" / "final.pt").unlink()
+    assert main(["report", str(copy)]) == 0
+    # seed 0 is replayed to the committed value; seed 1, with no policy left, goes without
+    assert json.loads((ppo / "seed0" / "result.json").read_text()) == kept
+    assert "final_up" not in json.loads((ppo / "seed1" / "result.json").read_text())
+    stats = json.loads((copy / "stats.json").read_text())
+    assert stats["phases"]["final"]["algorithms"]["ppo"]["final_up"][1] is None
