@@ -27,6 +27,10 @@ from hexrl.envs.backends import available_backends, backend_options, make_backen
 from hexrl.envs.robots import Robot, get_robot
 
 JOINT_QPOS = slice(7, None)
+"""Where the joint angles sit in `qpos`: after the free joint's position and quaternion."""
+JOINT_QVEL = slice(6, None)
+"""Where the joint velocities sit in `qvel`: after the free joint's 6 velocities."""
+
 TORSO_QUAT = slice(3, 7)
 """The torso's orientation in qpos: its free joint's quaternion (w, x, y, z)."""
 
@@ -36,11 +40,6 @@ def torso_up(qpos: torch.Tensor) -> torch.Tensor:
     entry of its rotation matrix, 1 - 2 (x^2 + y^2) for its quaternion (w, x, y, z)."""
     q = qpos[..., TORSO_QUAT].to(torch.float64)
     return (1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2)).to(torch.float32)
-
-
-"""Where the joint angles sit in `qpos`: after the free joint's position and quaternion."""
-JOINT_QVEL = slice(6, None)
-"""Where the joint velocities sit in `qvel`: after the free joint's 6 velocities."""
 
 
 @dataclass(frozen=True)
