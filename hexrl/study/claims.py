@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import stats as st
 
-from hexrl.study.stats import mann_whitney
+from hexrl.study.stats import mann_whitney, spread
 
 if TYPE_CHECKING:
     from hexrl.study.spec import Claim
@@ -173,7 +173,7 @@ def _two_samples(
 def _decide(p: float, effect: float, text: str) -> Verdict:
     """Supported / contradicted by the sign of `effect` (positive: the claim's way) when
     p < ALPHA; not shown otherwise."""
-    if p >= ALPHA or effect == 0:
+    if not p < ALPHA or effect == 0:  # a NaN p (no spread at all) decides nothing
         return Verdict("not shown", f"no significant difference at alpha = {ALPHA}: {text}")
     return Verdict("supported" if effect > 0 else "contradicted", text)
 
@@ -243,11 +243,10 @@ def _spread(
             f"a spread test needs {SPREAD_MIN} values each, {what} has {len(a)} and {len(b)} "
             f"at {at}.",
         )
-    iqr_a, iqr_b = (float(np.subtract(*np.percentile(v, [75, 25]))) for v in (a, b))
+    s = spread(a, b)
+    iqr_a, iqr_b, bf, fk = s["iqr_a"], s["iqr_b"], s["brown_forsythe_p"], s["fligner_p"]
     rel_a = iqr_a / abs(float(np.median(a)) or 1.0)
     rel_b = iqr_b / abs(float(np.median(b)) or 1.0)
-    bf = float(st.levene(a, b, center="median").pvalue)
-    fk = float(st.fligner(a, b).pvalue)
     text = (
         f"inter-quartile ranges of {what} at {at}: {ctx.label(claim.a)} {iqr_a:.3f} m, "
         f"{ctx.label(claim.b)} {iqr_b:.3f} m ({rel_a:.2f} and {rel_b:.2f} of their medians; "
@@ -503,9 +502,10 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
         ea = _finite([c["medians"][i] for c in configs[claim.a]["configs"]])
         eb = _finite([c["medians"][i] for c in configs[claim.b]["configs"]])
         if len(ea) >= SPREAD_MIN and len(eb) >= SPREAD_MIN:
+            s = spread(ea, eb)
             earlier.append(
-                f"at {f:,} frames IQRs {_iqr(ea):.3f} vs {_iqr(eb):.3f} m, "
-                f"Brown-Forsythe p = {p_value(st.levene(ea, eb, center='median').pvalue)}"
+                f"at {f:,} frames IQRs {s['iqr_a']:.3f} vs {s['iqr_b']:.3f} m, "
+                f"Brown-Forsythe p = {p_value(s['brown_forsythe_p'])}"
             )
     return _spread(
         claim,
@@ -516,10 +516,6 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
         f"{marks[-1]:,} frames",
         (" Earlier: " + "; ".join(earlier) + ".") if earlier else "",
     )
-
-
-def _iqr(values: list[float]) -> float:
-    return float(np.subtract(*np.percentile(values, [75, 25])))
 
 
 @kind("increases_with", needs=("param",), pair=False)

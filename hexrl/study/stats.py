@@ -144,7 +144,7 @@ def spread(a: list[float], b: list[float]) -> dict[str, Any]:
     Fligner-Killeen tests of equal spread (NaN p with fewer than 3 values each)."""
     x, y = _finite(a), _finite(b)
     out = {"iqr_a": _iqr(x), "iqr_b": _iqr(y), "brown_forsythe_p": math.nan, "fligner_p": math.nan}
-    if len(x) > 2 and len(y) > 2 and (np.ptp(x) > 0 or np.ptp(y) > 0):  # see claims
+    if len(x) > 2 and len(y) > 2 and (np.ptp(x) > 0 or np.ptp(y) > 0):  # see claims.SPREAD_MIN
         out["brown_forsythe_p"] = float(st.levene(x, y, center="median").pvalue)
         out["fligner_p"] = float(st.fligner(x, y).pvalue)
     return out
