@@ -181,8 +181,9 @@ class Evaluator:
         params = params.to(self.env.device)
         observations = self.env.fixed_observations()  # [T, O] or None
         if observations is not None:
-            actions = self.mlp(params, observations.expand(len(params), *observations.shape))
-            return _fast_path(self.env, actions)  # [P, T, A] actions
+            distinct, index = distinct_rows(observations)  # [U, O], [T]
+            actions = self.mlp(params, distinct.expand(len(params), *distinct.shape))
+            return _fast_path(self.env, actions[:, index])  # [P, T, A] actions
         n = self.env.batch_size[0]
         parts = [self._collect(params[lo : lo + n]) for lo in range(0, len(params), n)]
         return Evaluation(*(torch.cat(part) for part in zip(*parts, strict=True)))
@@ -341,6 +342,28 @@ def evaluate_policy(
         data = data.unsqueeze(0)  # [T] to [1, T]
     descriptor_key = env.descriptor_key if task else "descriptor"
     return _episode_results(env, data, n, fitness_key, descriptor_key)
+
+
+def distinct_rows(rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The distinct rows of `[T, O]` observations (equal as bits, so 0.0 and -0.0 stay
+    apart), `[U, O]`, and where each of the T rows is among them, `[T]` int64.
+
+    An MLP computes each (policy, observation) pair alone, so its actions for the U distinct
+    rows, indexed by the T positions, are bitwise its actions for the T rows. The hexapod's
+    open-loop clock repeats every 200 steps (15 ms steps in a 1 s period: 200 distinct times
+    in a 333-step episode), so a population's forward pass shrinks by 40%.
+    """
+    bits = rows.contiguous().view(_SAME_WIDTH_INT[rows.dtype])
+    distinct, index = torch.unique(bits, dim=0, return_inverse=True)
+    return distinct.view(rows.dtype), index
+
+
+_SAME_WIDTH_INT = {
+    torch.float16: torch.int16,
+    torch.bfloat16: torch.int16,
+    torch.float32: torch.int32,
+    torch.float64: torch.int64,
+}
 
 
 def _fast_path(env, action: torch.Tensor) -> Evaluation:

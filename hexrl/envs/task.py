@@ -49,7 +49,8 @@ def action_to_control(action: torch.Tensor, robot: str | Robot = "hexapod") -> t
     Returns:
         `[..., J]` float64 controls.
     """
-    return action.to(torch.float64).clamp(-1.0, 1.0) * _sign(get_robot(robot), action.device)
+    control = action.to(torch.float64, copy=True)  # in place from here: one pass fewer each
+    return control.clamp_(-1.0, 1.0).mul_(_sign(get_robot(robot), action.device))
 
 
 def clock(steps: torch.Tensor, control_ms: int = HEXAPOD.control_ms) -> torch.Tensor:

@@ -10,6 +10,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from hexrl.algorithms import Evaluator
+from hexrl.algorithms.evaluation import distinct_rows
 from hexrl.envs import HexapodEnv
 from hexrl.policies import MLP
 
@@ -211,3 +212,19 @@ def test_an_unbatched_env_is_one_episode():
         max_steps=200,
     )
     assert result.fitness.shape == (1,) and result.fitness.item() < 0
+
+
+def test_the_fast_path_computes_each_distinct_observation_once_with_the_same_actions():
+    env = HexapodEnv(controller="open_loop", num_envs=4, num_threads=1, seed=0)
+    clock = env.fixed_observations()  # [333, 1]: 200 distinct times, each 15 ms apart mod 1 s
+    distinct, index = distinct_rows(clock)
+    assert distinct.shape == (200, 1) and torch.equal(distinct[index], clock)
+    mlp = MLP(1, 18, [4, 4])
+    params = _params(mlp, 7) * 5
+    whole = mlp(params, clock.expand(7, *clock.shape))
+    assert torch.equal(mlp(params, distinct.expand(7, *distinct.shape))[:, index], whole)
+    # Equal as bits: 0.0 and -0.0 stay two rows (a net may tell them apart).
+    signed = torch.tensor([[0.0, 1.0], [-0.0, 1.0], [0.0, 1.0]])
+    distinct, index = distinct_rows(signed)
+    assert len(distinct) == 2
+    assert torch.equal(distinct[index].view(torch.int32), signed.view(torch.int32))
