@@ -4,6 +4,7 @@ and "hexrl/Ant-v0"."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import gymnasium
@@ -34,6 +35,11 @@ class LocomotionGymEnv(gymnasium.Env):
             `GymEnv(..., from_pixels=True)` take it) or "human" (MuJoCo's viewer window; needs
             a display).
         width, height: the rendered image's size in pixels.
+        renderer: what `render()` draws with, called once on the first render as
+            `renderer(robot, width=width, height=height)`; it returns an object with
+            `frame(qpos) -> [height, width, 3] uint8`, `model`, `data` and `close()`.
+            `gymnasium.make` of a registered id passes `hexrl.render.Scene`; a render mode
+            needs one. The env imports no rendering itself: rendering sits above the envs.
 
     Examples:
         >>> env = gymnasium.make("hexrl/Ant-v0", controller="open_loop")
@@ -53,11 +59,18 @@ class LocomotionGymEnv(gymnasium.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        renderer: Callable[..., Any] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
+            )
+        if render_mode is not None and renderer is None:
+            raise ValueError(
+                f"render_mode={render_mode!r} needs a renderer, got renderer=None: pass "
+                "renderer=hexrl.render.Scene, or build the env with gymnasium.make(id, "
+                "render_mode=...), which passes it"
             )
         if render_mode == "human" and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.name == "nt"
@@ -80,6 +93,7 @@ class LocomotionGymEnv(gymnasium.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": 1 / physics.robot.control_dt}
         self._size = (width, height)
+        self._renderer = renderer
         self._scene = None  # built on the first render: OpenGL only where it is used
         self._viewer = None
 
@@ -127,10 +141,8 @@ class LocomotionGymEnv(gymnasium.Env):
         if self.render_mode is None:
             return None
         if self._scene is None:
-            from hexrl.render.scene import Scene
-
             width, height = self._size
-            self._scene = Scene(self.task.backend.robot, width=width, height=height)
+            self._scene = self._renderer(self.task.backend.robot, width=width, height=height)
         qpos = self.task.backend.qpos[0].numpy()
         if self.render_mode == "rgb_array":
             return self._scene.frame(qpos)
@@ -170,10 +182,3 @@ class AntGymEnv(LocomotionGymEnv):
 
     def __init__(self, controller: str = "closed_loop", **kwargs: Any) -> None:
         super().__init__(controller, robot="ant", **kwargs)
-
-
-def register() -> None:
-    """Registers "hexrl/Hexapod-v0" and "hexrl/Ant-v0" with Gymnasium (`import hexrl` does)."""
-    from hexrl._gym import register as register_ids
-
-    register_ids()

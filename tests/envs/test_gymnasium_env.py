@@ -78,3 +78,35 @@ def test_a_fresh_process_finds_the_env_through_the_module_prefix():
         "obs, _ = env.reset(seed=0); sys.exit(0 if obs.shape == (18,) else 1)"
     )
     assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+
+
+def test_the_env_draws_with_the_renderer_it_is_handed_and_imports_none():
+    from hexrl.envs import HexapodGymEnv
+
+    with pytest.raises(ValueError, match=r"render_mode='rgb_array' needs a renderer, got "):
+        HexapodGymEnv(render_mode="rgb_array")
+
+    class Flat:
+        """A renderer that paints every pixel with the torso's height in centimetres."""
+
+        def __init__(self, robot, width, height):
+            self.robot, self.shape = robot, (height, width, 3)
+            self.closed = False
+
+        def frame(self, qpos):
+            return np.full(self.shape, int(qpos[2] * 100), dtype=np.uint8)
+
+        def close(self):
+            self.closed = True
+
+    env = HexapodGymEnv(render_mode="rgb_array", renderer=Flat, width=8, height=6)
+    env.reset(seed=0)
+    image = env.render()
+    assert image.shape == (6, 8, 3) and env._scene.robot.name == "hexapod"
+    assert (image == int(env.task.backend.qpos[0, 2] * 100)).all()
+    env.close()
+    assert env._scene.closed
+    # gymnasium.make passes hexrl's own (hexrl._gym.make).
+    made = gymnasium.make("hexrl/Hexapod-v0", render_mode="rgb_array", width=8, height=6)
+    assert made.unwrapped._renderer.__name__ == "Scene"
+    made.close()
