@@ -572,8 +572,8 @@ def all_below(claim: Claim, ctx: Context) -> Verdict:
     if len(finalists) < 2:
         return Verdict(
             "not testable",
-            f"the final phase ran {len(finalists)} config of "
-            f"{ctx.label(claim.b)}: its budget takes no finalists from a search.",
+            f"the final phase ran {len(finalists)} config of {ctx.label(claim.b)}; the "
+            "claim needs 2 or more finalists (a budget with a search and `top` of 2 or more).",
         )
     a = _finite(_view(ctx, "final", claim.a, claim.metric)["horizon"]["values"])
     rows = []

@@ -354,19 +354,23 @@ def _table1(
     study_dir: Path,
 ) -> list[str]:
     """The selected configs (the paper's Table 1): the searched keys' values (every
-    algorithm key for an algorithm without a search), read from a run's resolved config."""
-    import yaml
-    from omegaconf import OmegaConf
-
+    algorithm key for an algorithm without a search), read from a run's resolved config;
+    where the search picked them, the rule that picked them and the base config's values
+    (the paper's Table 1) beside them."""
     final = stats["phases"].get("final")
     if final is None:
         return []
-    lines = [
-        "## Selected configs (the paper's Table 1)",
-        "",
-        "| algorithm | config | base config | values |",
-        "|---|---|---|---|",
-    ]
+    searched = spec.chosen.search is not None and spec.chosen.final.select == "best"
+    lines = ["## Selected configs (the paper's Table 1)", ""]
+    if searched:
+        lines += [*_selection_rule(spec), ""]
+        lines += [
+            "| algorithm | config | values the search picked | the base config's "
+            "(the paper's Table 1) |",
+            "|---|---|---|---|",
+        ]
+    else:
+        lines += ["| algorithm | config | base config | values |", "|---|---|---|---|"]
     for name, entry in final["algorithms"].items():
         run = next(
             r
@@ -376,18 +380,61 @@ def _table1(
             and r.run.config_id == entry["config_id"]
             and r.result is not None
         )
-        config = OmegaConf.create(
-            yaml.safe_load((study_dir / run.run.run_dir / "config.yaml").read_text())
-        )
+        config = _resolved_config(study_dir / run.run.run_dir / "config.yaml")
         keys = list(spec.algorithms[name].search) or [
             f"algorithm.{k}" for k in config.algorithm if k != "name"
         ]
-        values = ", ".join(f"`{k}` = {_value(OmegaConf.select(config, k))}" for k in keys)
-        lines.append(
-            f"| {labels[name]} | {entry['config_id']} | "
-            f"`{spec.algorithms[name].config}` | {values} |"
-        )
+        values = _values(config, keys)
+        if searched:
+            base = (
+                _values(_base_config(spec, name), keys)
+                if spec.algorithms[name].search
+                else "(no search: the base config)"
+            )
+            lines.append(f"| {labels[name]} | {entry['config_id']} | {values} | {base} |")
+        else:
+            lines.append(
+                f"| {labels[name]} | {entry['config_id']} | "
+                f"`{spec.algorithms[name].config}` | {values} |"
+            )
     return [*lines, ""]
+
+
+def _selection_rule(spec: StudySpec) -> list[str]:
+    final = spec.chosen.final
+    which = "config" if final.top == 1 else f"{final.top} configs"
+    return [
+        f"The rule (hexrl's): each algorithm's best {which} by the search's median of the "
+        f"paper's metric at the search's horizon ({spec.chosen.search.frames:,} frames), run "
+        f"on {final.replications} fresh seeds at {final.frames:,}; the first of them is "
+        "reported. The paper's rule (§4.1) runs the search's best 4 on the long horizon and "
+        'reports "the single best performing configuration on the long horizon", which '
+        'hexrl does not implement (docs/study.md, "Which config is reported").',
+    ]
+
+
+def _resolved_config(path: Path) -> Any:
+    import yaml
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create(yaml.safe_load(path.read_text()))
+
+
+def _base_config(spec: StudySpec, name: str) -> Any:
+    """An algorithm's base config file as the study's runs resolve it (no overrides)."""
+    from dataclasses import asdict
+
+    from omegaconf import OmegaConf
+
+    from hexrl.config import load_config
+
+    return OmegaConf.create(asdict(load_config(spec.base_config(name), [])))
+
+
+def _values(config: Any, keys: list[str]) -> str:
+    from omegaconf import OmegaConf
+
+    return ", ".join(f"`{k}` = {_value(OmegaConf.select(config, k))}" for k in keys)
 
 
 def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:

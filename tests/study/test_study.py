@@ -99,6 +99,14 @@ def test_the_smoke_study_runs_every_phase_into_ordinary_run_directories(smoke, c
                     "## Seeds, versions, hardware"):  # fmt: skip
         assert heading in report
     assert "p = 0.00014" in report and "ray " in report
+    # The search picked the final configs: the report names the rule and sets the picked
+    # values beside the base config's (the paper's Table 1).
+    assert "The rule (hexrl's): each algorithm's best config by the search's median" in report
+    table = report.split("## Selected configs")[1].split("##")[0]
+    ppo_row = next(line for line in table.splitlines() if line.startswith("| PPO |"))
+    picked, base = ppo_row.split(" | ")[2:4]
+    assert "`algorithm.learning_rate` = " in picked and picked != base
+    assert base.startswith("`algorithm.learning_rate` = 0.0027175, ")  # ppo/open_loop.yaml
     # A study's run is a run: evaluate replays its best policy.
     elite = next(
         r for r in plan["runs"] if r["phase"] == "final" and r["algorithm"] == "map_elites"
