@@ -5,13 +5,31 @@ from __future__ import annotations
 import abc
 import dataclasses
 import difflib
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 from torch import nn
 
+from hexrl._checks import check_hidden
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from hexrl.algorithms.evaluation import Evaluator
+
+
+@dataclass
+class NetOptions:
+    """The policy's net: a field of every hexrl algorithm's config, its default, doc and check
+    written once."""
+
+    hidden: list[int] = field(default_factory=lambda: [4, 5])
+    """The hidden layers' widths of the policy's MLP (and of PPO's value MLP); [4, 5] is the
+    paper's closed-loop net."""
+
+    def __post_init__(self) -> None:
+        check_hidden(self.hidden)
 
 
 class Algorithm(abc.ABC):
@@ -124,3 +142,22 @@ class Algorithm(abc.ABC):
             raise ValueError(
                 f"{type(self).__name__} keeps one policy: it has no cells, got cell={cell}"
             )
+
+
+class PopulationAlgorithm(Algorithm):
+    """An algorithm that evaluates populations through `evaluator` and draws its samples from
+    a generator of its own (MAP-Elites, random search). A subclass builds `evaluator` and calls
+    `_start_generator(seed)` in its `__init__`."""
+
+    evaluator: Evaluator
+    _generator: torch.Generator
+
+    def _start_generator(self, seed: int | None) -> None:
+        self._generator = torch.Generator()
+        if seed is not None:
+            self._generator.manual_seed(seed)
+
+    def set_seed(self, seed: int) -> None:
+        self._generator.manual_seed(seed)
+        self.env.set_seed(seed)
+        self.evaluator.set_seed(seed)

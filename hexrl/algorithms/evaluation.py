@@ -95,6 +95,9 @@ class CollectorOptions:
     def __post_init__(self) -> None:
         check_choice("collector", self.collector, COLLECTORS)
         at_least("collector_workers", self.collector_workers, 1, integer=True)
+        checks = getattr(super(), "__post_init__", None)
+        if checks is not None:  # the next options in a config's bases (`NetOptions`)
+            checks()
 
     def check_num_envs(self, num_envs: int, label: str = "the env's N") -> None:
         """Raises ValueError unless "MultiSyncCollector"'s workers divide the env's N (`label`

@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
 import hexrl.algorithms.operators as operators
-from hexrl._checks import at_least, check_choice, check_hidden
+from hexrl._checks import at_least, check_choice
 from hexrl.algorithms.archive import GridArchive
-from hexrl.algorithms.base import Algorithm
+from hexrl.algorithms.base import NetOptions, PopulationAlgorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
 from hexrl.envs.contract import (
     action_dim,
@@ -31,11 +31,9 @@ MUTATIONS = ("polynomial", "gaussian", "iso_line")
 
 
 @dataclass
-class MAPElitesConfig(CollectorOptions):
+class MAPElitesConfig(CollectorOptions, NetOptions):
     """`MAPElites`' parameters; the defaults are the paper's selected closed-loop settings."""
 
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """The MLP's hidden widths (the paper's closed-loop net is [4, 5])."""
     bins: int = 4
     """Archive bins per descriptor dimension ("base" in the paper's table): for the hexapod's
     6-D descriptor 4 gives 4,096 cells (the paper's selected "base 4"), 5 gives 15,625."""
@@ -61,7 +59,6 @@ class MAPElitesConfig(CollectorOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_hidden(self.hidden)
         for name in ("bins", "batch_size", "initial_batches"):
             at_least(name, getattr(self, name), 1, integer=True)
         check_choice("mutation", self.mutation, MUTATIONS)
@@ -72,7 +69,7 @@ class MAPElitesConfig(CollectorOptions):
         at_least("param_range", self.param_range, 0, strict=True)
 
 
-class MAPElites(Algorithm):
+class MAPElites(PopulationAlgorithm):
     """MAP-Elites as sferes2's `qd` branch runs it, on a `GridArchive` of MLP policies.
 
     The first step evaluates `initial_batches` batches of random genomes (the `qd` branch's
@@ -129,14 +126,7 @@ class MAPElites(Algorithm):
         self.generation = 0
         """Generations after the random start."""
         self.evaluator = Evaluator(env, self.mlp, **self.config.evaluator_options(), seed=seed or 0)
-        self._generator = torch.Generator()
-        if seed is not None:
-            self._generator.manual_seed(seed)
-
-    def set_seed(self, seed: int) -> None:
-        self._generator.manual_seed(seed)
-        self.env.set_seed(seed)
-        self.evaluator.set_seed(seed)
+        self._start_generator(seed)
 
     def _mutate(self, genes, other, generator) -> torch.Tensor:
         mutation = self.config.mutation

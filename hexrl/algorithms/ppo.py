@@ -21,7 +21,7 @@ import math
 import re
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -37,14 +37,14 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hexrl import portable
-from hexrl._checks import at_least, check_choice, check_hidden
+from hexrl._checks import at_least, check_choice
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
 from hexrl.algorithms._compile import compile_update
 from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
 from hexrl.algorithms._loop_collector import LoopCollector
 from hexrl.algorithms._sampler import GaussianSampler, PortableNormal
 from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
-from hexrl.algorithms.base import Algorithm
+from hexrl.algorithms.base import Algorithm, NetOptions
 from hexrl.envs.contract import is_task_env
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 from hexrl.envs.stagger import StaggeredStarts
@@ -83,11 +83,9 @@ def _continuous_action_dim(env: EnvBase) -> int:
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(NetOptions):
     """`PPO`'s parameters; the defaults are PPO2's, the configs carry the paper's selection."""
 
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """Hidden widths of the policy and the value MLPs."""
     frames_per_batch: int = 32768
     """Frames collected per iteration (the paper's Table 1: 32 Ki); a multiple of the env's N and
     of `num_minibatches`."""
@@ -144,7 +142,7 @@ class PPOConfig:
     `Collector`'s batches bitwise, in less time."""
 
     def __post_init__(self) -> None:
-        check_hidden(self.hidden)
+        super().__post_init__()
         check_choice("collector", self.collector, COLLECTORS)
         for name in ("frames_per_batch", "num_minibatches", "num_epochs"):
             at_least(name, getattr(self, name), 1, integer=True)

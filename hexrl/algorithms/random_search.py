@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
 from hexrl import portable
-from hexrl._checks import at_least, check_hidden
-from hexrl.algorithms.base import Algorithm
+from hexrl._checks import at_least
+from hexrl.algorithms.base import NetOptions, PopulationAlgorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
 from hexrl.envs.contract import action_dim, observation_dim, require_task_env
 from hexrl.policies import MLP
@@ -20,11 +20,9 @@ if TYPE_CHECKING:
 
 
 @dataclass
-class RandomSearchConfig(CollectorOptions):
+class RandomSearchConfig(CollectorOptions, NetOptions):
     """`RandomSearch`'s parameters."""
 
-    hidden: list[int] = field(default_factory=lambda: [4, 5])
-    """The MLP's hidden widths (the paper's closed-loop net is [4, 5])."""
     population_size: int = 200
     """P, random policies per step (the paper's MAP-Elites batch is 200)."""
     param_range: float = 1.0
@@ -32,12 +30,11 @@ class RandomSearchConfig(CollectorOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_hidden(self.hidden)
         at_least("population_size", self.population_size, 1, integer=True)
         at_least("param_range", self.param_range, 0, strict=True)
 
 
-class RandomSearch(Algorithm):
+class RandomSearch(PopulationAlgorithm):
     """Samples a population of random policies per step and keeps the fittest seen so far.
 
     Each parameter is drawn from U(-param_range, param_range), the weight range MAP-Elites'
@@ -79,14 +76,7 @@ class RandomSearch(Algorithm):
         """Its fitness (the robots': distance in metres)."""
         self.best_descriptor: torch.Tensor | None = None
         """`[D]` its descriptor."""
-        self._generator = torch.Generator()
-        if seed is not None:
-            self._generator.manual_seed(seed)
-
-    def set_seed(self, seed: int) -> None:
-        self._generator.manual_seed(seed)
-        self.env.set_seed(seed)
-        self.evaluator.set_seed(seed)
+        self._start_generator(seed)
 
     def step(self) -> dict[str, float]:
         uniform = torch.rand(self.population_size, self.mlp.num_params, generator=self._generator)
