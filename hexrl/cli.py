@@ -296,12 +296,15 @@ def _fail(message: str) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     from hexrl import __version__
+    from hexrl.envs import DEFAULT_ROBOT
 
     parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hexrl {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     p = commands.add_parser("demo", help="build a robot's env, run episodes, print results")
-    p.add_argument("--robot", default="hexapod", help="hexapod (default) or ant")
+    p.add_argument(
+        "--robot", default=DEFAULT_ROBOT, help=f"a registered robot (default {DEFAULT_ROBOT})"
+    )
     p.add_argument("--controller", choices=["open_loop", "closed_loop"], default="open_loop")
     p.add_argument("--num-envs", type=int, default=16, help="episodes to run (default 16)")
     p.add_argument("--seed", type=int, default=0)

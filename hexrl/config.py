@@ -26,6 +26,7 @@ from hexrl._checks import at_least, check_choice
 from hexrl._packaged import find_config, missing_config_message
 from hexrl.algorithms.registry import available_algorithms, get_algorithm, import_plugins
 from hexrl.algorithms.registry import section_type as _section_type
+from hexrl.envs import DEFAULT_ROBOT
 from hexrl.envs.backends import available_backends, check_backend_options
 from hexrl.envs.make import GYM_PREFIX, env_names
 from hexrl.envs.physics import CONTACTS
@@ -42,7 +43,7 @@ class EnvConfig:
     """The training env: a robot's `hexrl.envs.LocomotionEnv`, or any Gymnasium env through
     TorchRL."""
 
-    name: str = "hexapod"
+    name: str = DEFAULT_ROBOT
     """A registered robot ("hexapod", "ant"), or "gym:<id>" for a registered Gymnasium env
     (e.g. "gym:HalfCheetah-v5"; the override `env=gym:HalfCheetah-v5` sets it), which then
     ignores the robots' keys below but `num_envs`."""

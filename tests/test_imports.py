@@ -116,15 +116,23 @@ def test_no_module_imports_itself_back():
 
 
 def test_no_robot_above_the_envs():
-    forbidden = re.compile(r'HexapodEnv|EPISODE_STEPS|NUM_JOINTS|"hexapod"')
-    paths = [*(PACKAGE / "algorithms").rglob("*.py"), PACKAGE / "hooks.py", PACKAGE / "trainer.py"]
+    """Above `hexrl/envs` nothing names a robot: not the hexapod's constants, not a robot's
+    name in either quote (`hexrl.envs.DEFAULT_ROBOT` is the one default). A docstring's
+    example (`>>>` lines) is a user's code and may."""
+    forbidden = re.compile(r"""HexapodEnv|EPISODE_STEPS|NUM_JOINTS|["'](hexapod|ant)["']""")
+    above = ["algorithms", "study", "render"]
+    paths = [
+        *(path for floor in above for path in (PACKAGE / floor).rglob("*.py")),
+        *(PACKAGE / name for name in ("hooks.py", "trainer.py", "builders.py", "cli.py")),
+    ]
     found = [
-        f"{path.name}:{i}: {line.strip()}"
+        f"{path.relative_to(PACKAGE)}:{i}: {line.strip()}"
         for path in paths
         for i, line in enumerate(path.read_text().splitlines(), 1)
-        if forbidden.search(line)
+        if forbidden.search(line) and not line.strip().startswith((">>>", "..."))
     ]
     assert not found, found
+    assert forbidden.search("robot='ant'") and forbidden.search('Scene("hexapod")')
 
 
 def test_the_package_and_the_command_line_import_no_torch():

@@ -21,6 +21,10 @@ Names load on first use, from the modules below.
 
 from hexrl._lazy import lazy_attributes
 
+DEFAULT_ROBOT = "hexapod"
+"""The robot a run config, the command line and the renderer take where none is named: the
+one place above the robots' own modules that names one."""
+
 _WHERE = {
     **dict.fromkeys(["TaskEnv", "is_task_env"], "hexrl.envs.contract"),
     **dict.fromkeys(["AntGymEnv", "HexapodGymEnv", "LocomotionGymEnv"], "hexrl.envs.gymnasium_env"),

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from hexrl._gl import GL_HELP
+from hexrl.envs import DEFAULT_ROBOT
 from hexrl.envs.robots import Robot, get_robot
 
 
@@ -72,7 +73,7 @@ class Scene:
 
     def __init__(
         self,
-        robot: str | Robot = "hexapod",
+        robot: str | Robot = DEFAULT_ROBOT,
         *,
         width: int = 480,
         height: int = 360,
