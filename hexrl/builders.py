@@ -93,6 +93,12 @@ def fitness_name(config: EnvConfig) -> str:
     return "return" if config.is_gym else LocomotionEnv.fitness_key
 
 
+def fitness_unit(config: EnvConfig) -> str:
+    """The unit of the env's fitness (the task contract's `fitness_unit`: the robots' "m"),
+    or "" for a Gymnasium env's return."""
+    return "" if config.is_gym else LocomotionEnv.fitness_unit
+
+
 def build_algorithm(config: RunConfig) -> Algorithm:
     """The algorithm and its training env."""
     cls = get_algorithm(config.algorithm.name)

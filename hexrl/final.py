@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from hexrl.checkpoint import write_atomic
+from hexrl.envs.contract import fitness_unit
 from hexrl.policies import MLP, MLPPolicy, NormalizedPolicy
 
 FINAL = "final.pt"
@@ -74,6 +75,7 @@ def save_final(run_dir: str | Path, algorithm: Any, config: dict[str, Any] | Non
             "descriptor": archive.descriptor[cells].clone(),
             "mlp": [mlp.observation_dim, mlp.action_dim, mlp.hidden, mlp.head],
             "fitness_name": getattr(algorithm, "fitness_name", "fitness"),
+            "fitness_unit": fitness_unit(algorithm.env),
         }
     path = Path(run_dir) / FINAL
     write_atomic(path, lambda f: torch.save(payload, f))
@@ -105,6 +107,7 @@ class FinalRun:
         if state is not None:
             self.mlp = MLP(*state["mlp"])
             self.fitness_name = state["fitness_name"]
+            self.fitness_unit = state.get("fitness_unit", "")  # final.pt files before it: none
             self.archive = GridArchive(
                 num_params=self.mlp.num_params,
                 bins=state["bins"],
@@ -140,7 +143,9 @@ class FinalRun:
             return None
         from hexrl.algorithms.picture import archive_figure
 
-        return archive_figure(self.archive, title=title, fitness=self.fitness_name)
+        return archive_figure(
+            self.archive, title=title, fitness=self.fitness_name, unit=self.fitness_unit
+        )
 
     def close(self) -> None:
         """Nothing to release (no env, no collector): for callers that close an algorithm."""

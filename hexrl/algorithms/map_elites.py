@@ -17,6 +17,7 @@ from hexrl.envs.contract import (
     action_dim,
     descriptor_bounds,
     descriptor_dim,
+    fitness_unit,
     observation_dim,
     require_task_env,
 )
@@ -196,7 +197,9 @@ class MAPElites(PopulationAlgorithm):
     def figure(self, *, title: str = "") -> Figure:
         from hexrl.algorithms.picture import archive_figure
 
-        return archive_figure(self.archive, title=title, fitness=self.fitness_name)
+        return archive_figure(
+            self.archive, title=title, fitness=self.fitness_name, unit=fitness_unit(self.env)
+        )
 
     def close(self) -> None:
         self.evaluator.close()

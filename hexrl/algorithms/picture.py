@@ -65,9 +65,12 @@ def archive_image(archive: GridArchive, cell_pixels: int = 4) -> torch.Tensor:
     return image.permute(2, 0, 1).contiguous()
 
 
-def archive_figure(archive: GridArchive, *, title: str = "", fitness: str = "distance"):
-    """The picture with a colour bar (the fitness, e.g. distance in metres), as a matplotlib
-    `Figure` (no pyplot, so no display or global state is involved)."""
+def archive_figure(
+    archive: GridArchive, *, title: str = "", fitness: str = "fitness", unit: str = ""
+):
+    """The picture with a colour bar labelled `fitness` and its `unit` (the task contract's
+    `fitness_key` and `fitness_unit`, e.g. "distance (m)"), as a matplotlib `Figure` (no
+    pyplot, so no display or global state is involved)."""
     from matplotlib import cm, colors
     from matplotlib.figure import Figure
 
@@ -84,8 +87,7 @@ def archive_figure(archive: GridArchive, *, title: str = "", fitness: str = "dis
     ax.set_xlabel(f"descriptor dims {', '.join(map(str, range(1, d, 2)))}: outer to inner columns")
     ax.set_ylabel(f"dims {', '.join(map(str, range(0, d, 2)))}: outer to inner rows")
     mappable = cm.ScalarMappable(colors.Normalize(low, high), cmap="viridis")
-    unit = " (m)" if fitness == "distance" else ""
-    fig.colorbar(mappable, ax=ax, label=f"{fitness}{unit}")
+    fig.colorbar(mappable, ax=ax, label=f"{fitness} ({unit})" if unit else fitness)
     ax.set_title(title or f"{archive.num_elites} elites, coverage {archive.coverage:.1%}")
     return fig
 

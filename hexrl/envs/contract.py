@@ -20,6 +20,8 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
 - builds a copy of itself with another N and seed (`like`), for evaluations;
 - optionally has `settings`, its constructor's keyword arguments, so that worker processes can
   build copies of it (`type(env)(**env.settings)`), which TorchRL's `MultiSyncCollector` needs;
+- optionally names its fitness's unit, `fitness_unit` (e.g. `"m"`), for labels and printed
+  numbers; an env without it leaves it unset (`fitness_unit(env)` is then "");
 - optionally reports the torso's orientation under `up_key` (`"up"`): `[N, 1]` float32, the
   vertical component of the torso's up axis, 1 upright and -1 upside down (the paper's
   "tip-over" gait ends below 0); an env without it leaves `up_key` None or unset;
@@ -117,6 +119,12 @@ def require_task_env(env: object, who: str) -> TaskEnv:
         f"fitness and a descriptor per episode), got {type(env).__name__}, which lacks "
         f"{missing}"
     )
+
+
+def fitness_unit(env: object) -> str:
+    """The unit of the env's fitness (the contract's optional `fitness_unit`, e.g. "m"), or
+    "" where it names none."""
+    return getattr(env, "fitness_unit", None) or ""
 
 
 def up_key(env: object) -> str | None:

@@ -70,6 +70,7 @@ class LocomotionEnv(EnvBase):
     """
 
     fitness_key = "distance"
+    fitness_unit = "m"
     descriptor_key = "descriptor"
     up_key = "up"
     batch_locked = True

@@ -151,11 +151,13 @@ def median_archive(
         archive.load_state_dict(
             {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
         )
+    fitness, unit = spec.fitness("map_elites")
     title = (
         f"median MAP-Elites run (seed {median.run.seed}): {archive.num_elites} elites, "
-        f"best {archive.max_fitness:.2f} m at {median.last_frames / 1e6:.2f}M frames"
+        f"best {archive.max_fitness:.2f}{' ' + unit if unit else ''} at "
+        f"{median.last_frames / 1e6:.2f}M frames"
     )
-    return archive_figure(archive, title=title)
+    return archive_figure(archive, title=title, fitness=fitness, unit=unit)
 
 
 def render(

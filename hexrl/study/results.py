@@ -20,14 +20,8 @@ from hexrl.checkpoint import write_atomic
 from hexrl.study.plan import BASE, Plan, Run, format_value
 from hexrl.study.spec import StudySpec
 
-TRACKED = (
-    "train/best_distance",
-    "train/distance_mean",
-    "eval/distance",
-    "archive/num_elites",
-    "archive/qd_score",
-)
-"""Metrics copied into `results.csv` where a run logs them (with each algorithm's own)."""
+ARCHIVE_METRICS = ("archive/num_elites", "archive/qd_score")
+"""Archive metrics copied into `results.csv` where a run logs them (`tracked_metrics`)."""
 COLUMNS = ("phase", "algorithm", "config_id", "overrides", "seed", "frames", "metric", "value")
 
 
@@ -104,8 +98,13 @@ def read_run(run_dir: Path, run: Run, metrics: set[str]) -> RunRecord:
 
 
 def tracked_metrics(spec: StudySpec) -> set[str]:
-    names = set(TRACKED)
-    for entry in spec.algorithms.values():
+    """The metrics copied into `results.csv` where a run logs them: each algorithm's own,
+    its env's fitness as every algorithm logs it (best, training mean, evaluated) and the
+    archive's."""
+    names = set(ARCHIVE_METRICS)
+    for name, entry in spec.algorithms.items():
+        fitness, _ = spec.fitness(name)
+        names |= {f"train/best_{fitness}", f"train/{fitness}_mean", f"eval/{fitness}"}
         names.add(entry.metrics.paper)
         if entry.metrics.evaluated:
             names.add(entry.metrics.evaluated)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import re
 import typing
@@ -25,8 +26,8 @@ from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from hexrl._checks import check_choice
 from hexrl._packaged import find_config, missing_config_message
-from hexrl.algorithms.registry import available_algorithms, import_plugins
-from hexrl.config import ConfigError, first_line, read_layers
+from hexrl.algorithms.registry import available_algorithms, get_algorithm, import_plugins
+from hexrl.config import ConfigError, first_line, load_config, read_layers
 
 KINDS = ("uniform", "log_uniform", "int_uniform", "choice")
 
@@ -81,11 +82,15 @@ class SearchParam:
 class Metrics:
     """The logged tags a comparison reads for one algorithm."""
 
-    paper: str = "train/best_distance"
-    """What the paper compares: MAP-Elites' best distance found, PPO's training episodes."""
-    evaluated: str | None = "eval/distance"
+    paper: str = ""
+    """What the paper compares: MAP-Elites' best distance found, PPO's training episodes.
+    "" (the default): the algorithm's headline metric for its base config's env
+    (`train/best_<fitness>`, PPO's `train/<fitness>_mean`; the fitness is the task contract's
+    `fitness_key`)."""
+    evaluated: str | None = ""
     """The evaluation hook's re-run of the current policy (PPO's mean action, the best
-    elite from the evaluation's starts); None: not logged."""
+    elite from the evaluation's starts); "" (the default): `eval/<fitness>`; None: not
+    logged."""
 
 
 @dataclass
@@ -221,11 +226,34 @@ class StudySpec:
         here, config = Path(self.source).parent, self.algorithms[algorithm].config
         return (find_config(config, relative_to=here) or here / config).resolve()
 
+    def fitness(self, algorithm: str) -> tuple[str, str]:
+        """The fitness key and unit of an algorithm's base config's env (the task contract's
+        `fitness_key` and `fitness_unit`; a Gymnasium env's "return" and "")."""
+        return _fitness(str(self.base_config(algorithm)))
+
     def label(self, algorithm: str) -> str:
         return self.algorithms[algorithm].label or algorithm
 
     def resolved_dir(self) -> Path:
         return Path(self.study_dir or f"studies/{self.name}-{self.budget}")
+
+
+@functools.lru_cache(maxsize=64)
+def _fitness(base: str) -> tuple[str, str]:
+    from hexrl.builders import fitness_name, fitness_unit  # torch: only where it is asked
+
+    env = load_config(base, []).env
+    return fitness_name(env), fitness_unit(env)
+
+
+def _default_metrics(spec: StudySpec) -> None:
+    """Fills the metrics a spec leaves "" from each algorithm's env and class."""
+    for name, entry in spec.algorithms.items():
+        fitness, _ = spec.fitness(name)
+        if not entry.metrics.paper:
+            entry.metrics.paper = get_algorithm(name).headline_metric(fitness)
+        if entry.metrics.evaluated == "":
+            entry.metrics.evaluated = f"eval/{fitness}"
 
 
 def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
@@ -255,6 +283,7 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
         _check(spec)
     except ValueError as error:
         raise ConfigError(f"{' + '.join(s for s, _ in layers)}: {error}") from None
+    _default_metrics(spec)
     return spec
 
 

@@ -11,6 +11,8 @@ from torchrl.envs import EnvBase, GymEnv
 import hexrl
 from hexrl.algorithms import GridArchive, MAPElites, evaluate, evaluate_policy
 from hexrl.algorithms.picture import archive_image, save_archive_figure
+from hexrl.envs import LocomotionEnv
+from hexrl.envs.contract import fitness_unit
 from hexrl.hooks import Checkpoint, Hook
 from hexrl.policies import MLP
 from tests._state import assert_same_state
@@ -188,6 +190,19 @@ def test_map_elites_runs_on_a_task_env_that_is_not_a_robot():
     assert me.frames == 2 * 4 * 5 and me.archive.descriptor_dim == 2
     assert metrics["train/best_score"] == me.archive.max_fitness > 0
     assert me.archive.num_cells == 9 and me.headline() == "train/best_score"
+    # The picture's colour bar is labelled with the contract's fitness key and unit: Drift
+    # names no unit, a robot names metres.
+    assert fitness_unit(me.env) == "" and _colour_bar(me.figure()) == "score"
+    robot = MAPElites(
+        LocomotionEnv(controller="open_loop", num_envs=4, num_threads=1),
+        hidden=[2], batch_size=4, initial_batches=1, seed=0,
+    )  # fmt: skip
+    robot.step()
+    assert fitness_unit(robot.env) == "m" and _colour_bar(robot.figure()) == "distance (m)"
+
+
+def _colour_bar(fig) -> str:
+    return fig.axes[-1].get_ylabel()
 
 
 def test_archive_picture_puts_each_cell_in_its_nested_square(tmp_path):

@@ -223,3 +223,25 @@ def test_the_custom_study_of_docs_study_md_loads_and_plans(tmp_path):
         assert set(spec.algorithms) == {"map_elites", "random_search"}
         assert spec.base_config("map_elites").name == "ant.yaml"
         assert len(plan_search(spec).runs) == runs
+
+
+def test_metrics_a_spec_leaves_out_come_from_the_env_and_the_algorithm(tmp_path):
+    from hexrl.study.results import tracked_metrics
+
+    text = OPEN.read_text()
+    for metrics in (
+        "    metrics: {paper: train/best_distance, evaluated: eval/distance}\n",
+        "    metrics: {paper: train/distance_mean, evaluated: eval/distance}\n",
+    ):
+        text = text.replace(metrics, "")
+    (tmp_path / "spec.yaml").write_text(text.replace("../", f"{SPECS.parent}/"))
+    spec = load_spec(tmp_path / "spec.yaml")
+    given = load_spec(OPEN)
+    for name in ("map_elites", "ppo", "random_search"):
+        assert spec.algorithms[name].metrics == given.algorithms[name].metrics, name
+        assert spec.fitness(name) == ("distance", "m")
+    assert spec.algorithms["ppo"].metrics.paper == "train/distance_mean"
+    assert tracked_metrics(spec) == {
+        "train/best_distance", "train/distance_mean", "eval/distance",
+        "archive/num_elites", "archive/qd_score",
+    }  # fmt: skip
