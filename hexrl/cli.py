@@ -9,10 +9,11 @@ from pathlib import Path
 
 
 def demo(args: argparse.Namespace) -> int:
-    """Runs a batch of episodes and prints each one's distance and descriptor."""
+    """Runs a batch of episodes and prints each one's fitness and descriptor."""
     import torch
 
     from hexrl.envs import make_env, random_gaits
+    from hexrl.envs.contract import fitness_unit
 
     where = {} if args.device is None else {"device": args.device}
     env = make_env(
@@ -27,7 +28,7 @@ def demo(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if args.controller == "open_loop":
         out = env.run_open_loop(random_gaits(args.num_envs, args.seed, args.robot).to(env.device))
-        distance, descriptor = out["distance"], out["descriptor"]
+        fitness, descriptor = out[env.fitness_key], out[env.descriptor_key]
         how = "random periodic gaits, open-loop fast path"
     else:
         g = torch.Generator().manual_seed(args.seed)
@@ -37,18 +38,20 @@ def demo(args: argparse.Namespace) -> int:
             return td.set("action", action.to(env.device))
 
         td = env.rollout(steps, policy, break_when_any_done=False)
-        distance, descriptor = td["next", "distance"][:, -1, 0], td["next", "descriptor"][:, -1]
+        fitness = td["next", env.fitness_key][:, -1, 0]
+        descriptor = td["next", env.descriptor_key][:, -1]
         how = "uniform random actions, LocomotionEnv.rollout"
     seconds = time.perf_counter() - start
-    legs = descriptor.shape[-1]
+    legs, unit = descriptor.shape[-1], fitness_unit(env)
+    header = f"{env.fitness_key} ({unit})" if unit else env.fitness_key
     print(f"{args.num_envs} {args.robot} episodes of {steps} steps ({args.controller}, {how})")
-    print(f"{'env':>4} {'distance (m)':>13}   descriptor: contact fraction of legs 0-{legs - 1}")
-    for i, (d, c) in enumerate(zip(distance.tolist(), descriptor.tolist(), strict=True)):
+    print(f"{'env':>4} {header:>13}   descriptor: contact fraction of legs 0-{legs - 1}")
+    for i, (d, c) in enumerate(zip(fitness.tolist(), descriptor.tolist(), strict=True)):
         print(f"{i:>4} {d:>13.3f}   " + " ".join(f"{x:.2f}" for x in c))
-    best = int(distance.argmax())
+    best = int(fitness.argmax())
     frames = args.num_envs * steps
     print(
-        f"best: env {best}, {float(distance[best]):.3f} m; "
+        f"best: env {best}, {float(fitness[best]):.3f}{' ' + unit if unit else ''}; "
         f"{frames} frames in {seconds:.2f} s ({frames / seconds:,.0f} frames/s)"
     )
     env.close()
@@ -59,6 +62,7 @@ def train(args: argparse.Namespace) -> int:
     """Starts a run from a config, or continues one with --resume."""
     from hexrl.builders import build_trainer, resume
     from hexrl.config import load_config
+    from hexrl.envs.contract import fitness_unit, is_task_env
 
     if args.resume is not None and args.config is not None and "=" in args.config:
         # argparse gave the first key=value to the optional CONFIG
@@ -85,7 +89,9 @@ def train(args: argparse.Namespace) -> int:
     # mean) and the evaluation's mean.
     tags = [trainer.algorithm.headline()]
     tags += [tag for tag in metrics if tag.startswith("eval/") and not tag.endswith("_min")]
-    unit = {tag: " m" if "distance" in tag else "" for tag in tags}
+    env = trainer.algorithm.env
+    fitness, unit = (env.fitness_key, fitness_unit(env)) if is_task_env(env) else ("", "")
+    unit = {tag: f" {unit}" if unit and fitness in tag else "" for tag in tags}
     scores = "".join(f"; {tag} {metrics[tag]:.3f}{unit[tag]}" for tag in tags if tag in metrics)
     print(
         f"{trainer.frames:,} frames in {trainer.elapsed:.1f} s ({fps:,.0f} frames/s)"
@@ -103,6 +109,7 @@ def evaluate(args: argparse.Namespace) -> int:
 
     from hexrl.algorithms import evaluate_policy
     from hexrl.builders import build_env, episode_steps, load_run
+    from hexrl.envs.contract import fitness_unit
 
     algorithm, config, path = load_run(args.run_dir)
     policy = algorithm.policy(args.cell)
@@ -120,7 +127,7 @@ def evaluate(args: argparse.Namespace) -> int:
         threads = {"num_threads": 1} if config.env.backend == "mujoco" else {}  # a few episodes
         env = build_env(config.env, seed=args.seed, num_envs=args.episodes, **threads)
         result = evaluate_policy(env, policy)
-        what, unit = env.fitness_key, "m" if env.fitness_key == "distance" else ""
+        what, unit = env.fitness_key, fitness_unit(env)
     where = config.env.name if config.env.is_gym else f"{config.env.name}, {config.env.controller}"
     print(f"{path}: {args.episodes} episodes ({where}, seed {args.seed})")
     d = result.descriptor.shape[-1]
@@ -294,13 +301,10 @@ def _fail(message: str) -> int:
     return 2
 
 
-def _parser() -> argparse.ArgumentParser:
-    from hexrl import __version__
+def _demo_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl demo`'s arguments."""
     from hexrl.envs import DEFAULT_ROBOT
 
-    parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
-    parser.add_argument("--version", action="version", version=f"hexrl {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True)
     p = commands.add_parser("demo", help="build a robot's env, run episodes, print results")
     p.add_argument(
         "--robot", default=DEFAULT_ROBOT, help=f"a registered robot (default {DEFAULT_ROBOT})"
@@ -311,6 +315,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", default="mujoco", help="physics backend (default mujoco)")
     p.add_argument("--device", help="the backend's device, e.g. cuda or cpu (default its own)")
     p.set_defaults(run=demo)
+
+
+def _train_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl train`'s arguments."""
     p = commands.add_parser(
         "train",
         help="train from a config, or resume a run",
@@ -326,12 +334,20 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("overrides", nargs="*", help="key=value config overrides, e.g. seed=3")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue this run from its checkpoint")
     p.set_defaults(run=train)
+
+
+def _evaluate_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl evaluate`'s arguments."""
     p = commands.add_parser("evaluate", help="replay a run's best policy")
     p.add_argument("run_dir", help="the run's directory")
     p.add_argument("--episodes", type=int, default=1, help="episodes to run (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seeds the reset noise (default 0)")
     p.add_argument("--cell", type=int, help="MAP-Elites: this cell's elite, not the best")
     p.set_defaults(run=evaluate)
+
+
+def _export_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl export`'s arguments."""
     p = commands.add_parser("export", help="write a run's best policy for use without hexrl")
     p.add_argument("run_dir", help="the run's directory")
     p.add_argument(
@@ -345,6 +361,10 @@ def _parser() -> argparse.ArgumentParser:
         "--output", "-o", help="default RUN_DIR/policy.pt, policy.state_dict.pt or archive.png"
     )
     p.set_defaults(run=export)
+
+
+def _render_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl render`'s arguments."""
     p = commands.add_parser(
         "render",
         help="render a run's gait (or an archive's gallery) as an MP4 or GIF",
@@ -368,6 +388,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=["open_loop", "closed_loop"],
                    help="for a policy.pt that does not record it")  # fmt: skip
     p.set_defaults(run=render)
+
+
+def _study_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl study`'s arguments."""
     p = commands.add_parser(
         "study",
         help="run the paper's study (search, replications, statistics, report) on Ray",
@@ -384,11 +408,19 @@ def _parser() -> argparse.ArgumentParser:
                    "else a local Ray on this machine)")  # fmt: skip
     p.add_argument("--cores", type=int, help="the local Ray's CPUs (default: every core)")
     p.set_defaults(run=study)
+
+
+def _report_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl report`'s arguments."""
     p = commands.add_parser("report", help="rewrite a study's statistics, figures and report")
     p.add_argument("study_dir", help="the study's directory")
     p.add_argument("--force", action="store_true", help="write even if results.csv then loses "
                    "runs whose directories are gone (by default that is refused)")  # fmt: skip
     p.set_defaults(run=report)
+
+
+def _compare_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl compare`'s arguments."""
     p = commands.add_parser(
         "compare",
         help="statistics between groups of runs",
@@ -406,10 +438,43 @@ def _parser() -> argparse.ArgumentParser:
         help="group runs by path pattern instead of by algorithm (repeatable)",
     )
     p.set_defaults(run=compare)
+
+
+def _info_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl info`'s arguments."""
     p = commands.add_parser("info", help="versions, physics backends and cores")
     p.set_defaults(run=info)
+
+
+def _configs_command(commands: argparse._SubParsersAction) -> None:
+    """`hexrl configs`'s arguments."""
     p = commands.add_parser("configs", help="list the packaged configs and study specs")
     p.set_defaults(run=configs)
+
+
+_COMMANDS = (
+    _demo_command,
+    _train_command,
+    _evaluate_command,
+    _export_command,
+    _render_command,
+    _study_command,
+    _report_command,
+    _compare_command,
+    _info_command,
+    _configs_command,
+)
+"""Each subcommand's parser builder, in `--help`'s order."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    from hexrl import __version__
+
+    parser = argparse.ArgumentParser(prog="hexrl", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hexrl {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+    for add in _COMMANDS:
+        add(commands)
     return parser
 
 
