@@ -446,8 +446,8 @@ class Video(Hook):
         image = Summary.Image(height=height, width=width, colorspace=channels,
                               encoded_image_string=encode(frames, ".gif", rate))  # fmt: skip
         summary = Summary(value=[Summary.Value(tag=self.tag, image=image)])
-        writer = self.tensorboard.logger.experiment
-        writer._get_file_writer().add_summary(summary, trainer.frames)  # as add_video does
+        # SummaryWriter's public file_writer, which add_video writes through too.
+        self.tensorboard.logger.experiment.file_writer.add_summary(summary, trainer.frames)
 
     def shutdown(self, trainer: Trainer) -> None:
         if self.scene is not None:
