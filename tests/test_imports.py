@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).parents[1] / "hexrl"
 
 
 FLOORS = [
-    ("base", ["hexrl._checks", "hexrl._lazy", "hexrl._gl", "hexrl._packaged",
+    ("base", ["hexrl._checks", "hexrl._lazy", "hexrl._gl", "hexrl._packaged", "hexrl._gym",
               "hexrl._tensorboard", "hexrl.portable", "hexrl.checkpoint"]),
     ("envs", ["hexrl.envs"]),
     ("algorithms", ["hexrl.policies", "hexrl.algorithms"]),
@@ -21,10 +21,9 @@ FLOORS = [
     ("training", ["hexrl.trainer", "hexrl.hooks", "hexrl.final"]),
     ("building", ["hexrl.config", "hexrl.builders"]),
     # Whole programs: a study, a run directory rendered (it builds the run), the command
-    # line, the docs' generator, Gymnasium's entry point (it hands the env its renderer),
-    # and the package itself.
+    # line, the docs' generator and the package itself.
     ("programs", ["hexrl.study", "hexrl.render.run", "hexrl.cli", "hexrl.__main__",
-                  "hexrl._reference", "hexrl._gym", "hexrl"]),
+                  "hexrl._reference", "hexrl"]),
 ]  # fmt: skip
 """The house, lowest floor first: a module imports its own floor and the floors below."""
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import mujoco
 
 from hexrl._checks import check_choice
+from hexrl._gym import register_id
 
 HEXAPOD_XML = Path(__file__).parent / "assets" / "hexapod.xml"
 """The hexapod's MJCF model."""
@@ -115,9 +116,13 @@ ANT = Robot(
 _ROBOTS: dict[str, Robot] = {}
 
 
-def register_robot(robot: Robot) -> None:
-    """Makes `robot` available by its name to the backends and `make_env`."""
+def register_robot(robot: Robot, *, gym_id: str | None = None) -> None:
+    """Makes `robot` available by its name to the backends, `make_env` and run configs
+    (`env.name`), and, with `gym_id` (e.g. "myrobots/Walker-v0"), to `gymnasium.make` as a
+    single Gymnasium env."""
     _ROBOTS[robot.name] = robot
+    if gym_id is not None:
+        register_id(gym_id, robot.name, robot.episode_steps)
 
 
 def available_robots() -> list[str]:

@@ -106,7 +106,7 @@ def test_the_env_draws_with_the_renderer_it_is_handed_and_imports_none():
     assert (image == int(env.task.backend.qpos[0, 2] * 100)).all()
     env.close()
     assert env._scene.closed
-    # gymnasium.make passes hexrl's own (hexrl._gym.make).
+    # gymnasium.make passes hexrl's own (hexrl.render.gym.make).
     made = gymnasium.make("hexrl/Hexapod-v0", render_mode="rgb_array", width=8, height=6)
     assert made.unwrapped._renderer.__name__ == "Scene"
     made.close()
