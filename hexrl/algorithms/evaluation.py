@@ -29,8 +29,7 @@ from torchrl.envs import EnvBase, Transform
 
 from hexrl._checks import at_least, check_choice
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.envs.backends import available_cores
-from hexrl.envs.contract import is_task_env, require_task_env
+from hexrl.envs.contract import is_task_env, require_task_env, worker_settings
 from hexrl.policies import MLP, PopulationPolicy
 
 
@@ -234,11 +233,7 @@ class Evaluator:
                 self._collector = Collector(env, self._policy, **kwargs)
             else:
                 per_worker = n // self.workers
-                settings = {**env.settings, "num_envs": per_worker, "seed": None}
-                if settings.get("backend", "mujoco") == "mujoco" and "num_threads" in settings:
-                    # The cores the env had (a study gives each run some), shared out.
-                    cores = settings["num_threads"] or available_cores()
-                    settings["num_threads"] = max(1, cores // self.workers)
+                settings = worker_settings(env, per_worker, self.workers)
                 makers = [
                     functools.partial(_worker_env, type(env), settings, w * per_worker)
                     for w in range(self.workers)

@@ -19,7 +19,10 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
 - returns to exactly where it was with `set_state(get_state())`;
 - builds a copy of itself with another N and seed (`like`), for evaluations;
 - optionally has `settings`, its constructor's keyword arguments, so that worker processes can
-  build copies of it (`type(env)(**env.settings)`), which TorchRL's `MultiSyncCollector` needs;
+  build copies of it (`type(env)(**env.settings)`), which TorchRL's `MultiSyncCollector` needs,
+  and `worker_settings(num_envs, workers)`, the settings of one of `workers` such copies with
+  `num_envs` envs each (its cores shared out among them; `settings` with `num_envs` and no
+  seed where it has none);
 - optionally names its fitness's unit, `fitness_unit` (e.g. `"m"`), for labels and printed
   numbers; an env without it leaves it unset (`fitness_unit(env)` is then "");
 - optionally reports the torso's orientation under `up_key` (`"up"`): `[N, 1]` float32, the
@@ -125,6 +128,15 @@ def fitness_unit(env: object) -> str:
     """The unit of the env's fitness (the contract's optional `fitness_unit`, e.g. "m"), or
     "" where it names none."""
     return getattr(env, "fitness_unit", None) or ""
+
+
+def worker_settings(env: object, num_envs: int, workers: int) -> dict:
+    """The settings of one of `workers` copies of `env` with `num_envs` envs each, in other
+    processes: the env's own `worker_settings`, or its `settings` with that N and no seed."""
+    own = getattr(env, "worker_settings", None)
+    if own is not None:
+        return own(num_envs, workers)
+    return {**env.settings, "num_envs": num_envs, "seed": None}
 
 
 def up_key(env: object) -> str | None:

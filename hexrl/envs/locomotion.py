@@ -9,6 +9,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from hexrl._checks import check_positive_int, check_tensor
+from hexrl.envs.backends import available_cores
 from hexrl.envs.physics import PhysicsBackend, make_backend
 from hexrl.envs.task import LocomotionTask, Transition, clock, observation_dim
 
@@ -130,6 +131,16 @@ class LocomotionEnv(EnvBase):
         self.episode_steps = self.frames_per_episode = self.robot.episode_steps
         """T: episodes end by then, and an algorithm charges T frames per episode."""
         self._make_specs(num_envs, obs_dim)
+
+    def worker_settings(self, num_envs: int, workers: int) -> dict:
+        """The settings of one of `workers` twins in other processes with `num_envs` envs each
+        (the task contract's): no seed, and on MuJoCo's engine the env's physics threads (a
+        study gives each run some; by default every core) shared out among them."""
+        settings = {**self.settings, "num_envs": num_envs, "seed": None}
+        if self.settings["backend"] == "mujoco":
+            cores = self.settings["num_threads"] or available_cores()
+            settings["num_threads"] = max(1, cores // workers)
+        return settings
 
     @property
     def observation_name(self) -> str:

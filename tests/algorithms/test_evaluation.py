@@ -228,3 +228,20 @@ def test_the_fast_path_computes_each_distinct_observation_once_with_the_same_act
     distinct, index = distinct_rows(signed)
     assert len(distinct) == 2
     assert torch.equal(distinct[index].view(torch.int32), signed.view(torch.int32))
+
+
+def test_worker_copies_share_the_envs_cores_as_the_env_says():
+    from hexrl.envs.contract import worker_settings
+
+    env = HexapodEnv(controller="open_loop", num_envs=4, num_threads=3, seed=7)
+    settings = worker_settings(env, 2, 2)
+    assert (settings["num_envs"], settings["seed"], settings["num_threads"]) == (2, None, 1)
+    assert {k: v for k, v in settings.items() if k not in ("num_envs", "seed", "num_threads")} == {
+        k: v for k, v in env.settings.items() if k not in ("num_envs", "seed", "num_threads")
+    }
+
+    class Plain:  # an env of the contract without worker_settings: its settings, N, no seed
+        def __init__(self):
+            self.settings = {"num_envs": 8, "seed": 3, "speed": 2}
+
+    assert worker_settings(Plain(), 4, 2) == {"num_envs": 4, "seed": None, "speed": 2}
