@@ -270,8 +270,8 @@ def study(args: argparse.Namespace) -> int:
 
 def report(args: argparse.Namespace) -> int:
     """Rewrites a study's results.csv, stats.json, figures and report.md from its runs."""
-    from hexrl.study.execute import read_study_dir
     from hexrl.study.report import write_all
+    from hexrl.study.state import read_study_dir
 
     spec, plan = read_study_dir(Path(args.study_dir))
     write_all(spec, Path(args.study_dir), plan, force=args.force)
@@ -500,7 +500,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as error:
         from hexrl.checkpoint import CheckpointError
         from hexrl.render.scene import RenderError
-        from hexrl.study.execute import StudyError
+        from hexrl.study.state import StudyError
 
         if isinstance(error, CheckpointError | RenderError | StudyError):
             return _fail(str(error))

@@ -35,7 +35,7 @@ def write_all(
     records = read_study(spec, study_dir, plan)
     lost = runs_lost(study_dir, records)
     if lost and not force:
-        from hexrl.study.execute import StudyError
+        from hexrl.study.state import StudyError
 
         raise StudyError(
             f"{study_dir}: results.csv holds {len(lost)} runs whose directories have no "
@@ -59,7 +59,7 @@ def write_all(
             made["elites"] = "figures/elites_above.png"
         figures.save(figures.profile(stats, labels), out / "profile")
         made["profile"] = "figures/profile.png"
-        archive = median_archive(spec, stats, records, study_dir)
+        archive = median_archive_figure(spec, stats, records, study_dir)
         if archive is not None:
             figures.save(archive, out / "archive")
             made["archive"] = "figures/archive.png"
@@ -106,51 +106,18 @@ def runs_lost(study_dir: Path, records: list[RunRecord]) -> list[str]:
     return sorted(held - kept)
 
 
-def median_archive(
+def median_archive_figure(
     spec: StudySpec, stats: dict[str, Any], records: list[RunRecord], study_dir: Path
 ):
-    """The archive picture of the final phase's median MAP-Elites run (by the paper's metric
-    at the horizon; the lower of the two middle runs for an even n), from its `final.pt`
-    (or, for a study from before it, its newest checkpoint); None without either."""
-    import torch
-
-    from hexrl.algorithms import GridArchive
+    """The archive picture of the final phase's median MAP-Elites run
+    (`hexrl.study.archives.median_archive`); None without one."""
     from hexrl.algorithms.picture import archive_figure
-    from hexrl.checkpoint import load_latest
-    from hexrl.final import FINAL, FinalRun
+    from hexrl.study.archives import median_archive
 
-    entry = stats["phases"]["final"]["algorithms"].get("map_elites")
-    if entry is None or "paper" not in entry["views"]:
+    found = median_archive(stats, records, study_dir)
+    if found is None:
         return None
-    horizon = stats["phases"]["final"]["horizon"]
-    metric = entry["views"]["paper"]["metric"]
-    runs = [
-        r
-        for r in records
-        if r.run.phase == "final"
-        and r.run.algorithm == "map_elites"
-        and r.run.config_id == entry["config_id"]
-        and r.result is not None
-    ]
-    if not runs:
-        return None
-    runs.sort(key=lambda r: (r.value_at(metric, horizon), r.run.seed))
-    median = runs[(len(runs) - 1) // 2]
-    run_dir = study_dir / median.run.run_dir
-    if (run_dir / FINAL).is_file():  # what a committed study keeps
-        archive = FinalRun(run_dir / FINAL).archive
-    else:  # a study from before final.pt: its newest checkpoint
-        _, payload = load_latest(run_dir)
-        state = payload["algorithm"]["archive"]
-        bins = payload["config"]["algorithm"]["bins"]
-        archive = GridArchive(
-            num_params=state["params"].shape[1],
-            bins=bins,
-            descriptor_dim=round(math.log(state["params"].shape[0], bins)),
-        )
-        archive.load_state_dict(
-            {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
-        )
+    archive, median = found
     fitness, unit = spec.fitness("map_elites")
     title = (
         f"median MAP-Elites run (seed {median.run.seed}): {archive.num_elites} elites, "

@@ -156,8 +156,8 @@ def test_log_every_must_fall_on_map_elites_generations():
 def test_a_restart_refuses_edited_base_configs(tmp_path):
     import shutil
 
-    from hexrl.study.execute import StudyError, check_base_configs
     from hexrl.study.plan import plan_search
+    from hexrl.study.state import StudyError, check_base_configs
 
     shutil.copytree(SPECS.parent, tmp_path / "configs")
     spec_file = tmp_path / "configs" / "study" / "open_loop.yaml"
@@ -199,7 +199,7 @@ def test_a_continued_study_takes_the_specs_claims_and_refuses_other_changes(tmp_
 
     import yaml
 
-    from hexrl.study.execute import StudyError, check_spec
+    from hexrl.study.state import StudyError, check_spec
 
     spec = load_spec(OPEN, ["budget=laptop"])
     check_spec(tmp_path, spec, "hexrl study open_loop.yaml budget=laptop")

@@ -19,7 +19,8 @@ import pytest
 from scipy import stats as st
 
 from hexrl.cli import main
-from hexrl.study.execute import TOKEN, study_lock
+from hexrl.study.local_ray import TOKEN
+from hexrl.study.state import study_lock
 
 SPECS = Path(__file__).parents[2] / "configs" / "study"
 OPEN = str(SPECS / "open_loop.yaml")
@@ -250,7 +251,7 @@ def test_report_rewrites_the_same_statistics(smoke):
 
 
 def test_a_restart_stops_the_processes_a_killed_driver_left(tmp_path):
-    from hexrl.study.execute import stop_leftovers
+    from hexrl.study.local_ray import stop_leftovers
 
     (tmp_path / "driver.json").write_text(json.dumps({"pid": 1, "token": "t0ken"}))
     env = {**os.environ, TOKEN: "t0ken"}

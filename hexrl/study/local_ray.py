@@ -1,0 +1,106 @@
+"""The study's Ray: a local one on this machine's cores, whose processes carry the driver's
+token so that a restarted driver stops what a killed one left, or a cluster by address."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+from hexrl.checkpoint import write_atomic
+from hexrl.study.state import StudyError
+
+TOKEN = "HEXRL_STUDY_TOKEN"
+
+
+def stop_leftovers(study_dir: Path) -> list[int]:
+    """Stops the processes a killed driver's local Ray left (found by the token in their
+    environment); returns their pids."""
+    path = study_dir / "driver.json"
+    if not path.exists():
+        return []
+    token = json.loads(path.read_text())["token"]
+    needle = f"{TOKEN}={token}".encode()
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            if needle in (proc / "environ").read_bytes().split(b"\0"):
+                found.append(int(proc.name))
+        except OSError:
+            continue
+    for pid in found:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    deadline = time.time() + 10
+    while found and time.time() < deadline and any(Path(f"/proc/{p}").exists() for p in found):
+        time.sleep(0.1)
+    return found
+
+
+def check_address(address: str) -> None:
+    """Fails fast, with the reason, when a `host:port` or `ray://host:port` address does not
+    accept connections (Ray's own connect waits half a minute or more first).
+
+    Raises:
+        StudyError: nothing listens there.
+    """
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto" and other forms Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as error:
+        raise StudyError(
+            f"cannot reach Ray at {address!r}: {error.strerror or error}; start the cluster "
+            "(`ray start --head`) or leave --address out for a local Ray"
+        ) from None
+
+
+def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[str, Any]:
+    """Connects to Ray at `address`, or starts a local Ray on `cores` (default: this
+    process's cores) whose processes carry this driver's token.
+
+    Raises:
+        StudyError: `address` can't be reached.
+    """
+    import ray
+
+    if address is None:
+        from hexrl.envs.mujoco_backend import available_cores
+
+        token = uuid.uuid4().hex
+        info = {"pid": os.getpid(), "token": token, "address": None}
+        write_atomic(study_dir / "driver.json", lambda f: f.write(json.dumps(info).encode()))
+        before = os.environ.get(TOKEN)
+        os.environ[TOKEN] = token  # inherited by the processes ray.init starts, and theirs
+        try:
+            ray.init(
+                num_cpus=cores or available_cores(),
+                include_dashboard=False,
+                log_to_driver=False,
+                configure_logging=False,
+            )
+        finally:  # the driver's own later children are not the local Ray's
+            if before is None:
+                del os.environ[TOKEN]
+            else:
+                os.environ[TOKEN] = before
+    else:
+        try:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+        except Exception as error:
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
+            raise StudyError(
+                f"cannot reach Ray at {address!r}: {type(error).__name__}: {reason}"
+            ) from error
+    return ray.cluster_resources()
