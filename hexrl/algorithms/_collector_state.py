@@ -1,10 +1,13 @@
-"""The one place that reads and writes TorchRL `Collector` state TorchRL does not expose.
+"""The one place that reads TorchRL internals TorchRL does not expose.
 
 A bitwise resume of PPO needs the collector's carrier (the envs' current step: observations,
 episode returns, done flags, trajectory ids), which `Collector.state_dict` leaves out, its
 frame and iteration counters, and its trajectory-id counter (the next id it hands out). They
 are private attributes (`_carrier`, `_frames`, `_iter`, `_traj_pool`) in TorchRL 0.14;
 `check_internals` fails loudly, naming TorchRL's version, if a release renames them.
+
+hexrl's hand-written loops (`hexrl.algorithms._loop_collector`) also call transforms' tensor
+functions and read the Gymnasium env inside a `GymWrapper` (`private`), with the same check.
 """
 
 from __future__ import annotations
@@ -34,6 +37,23 @@ def check_internals(collector: Any) -> None:
                 f"hexrl resumes PPO bitwise from its private {name!r} ({kind.__name__}), which "
                 f"is {got}; hexrl/algorithms/_collector_state.py must follow the new release"
             )
+
+
+def private(owner: Any, name: str) -> Any:
+    """`owner`'s private attribute `name` that TorchRL 0.14 has and hexrl's loops use (a
+    `GymWrapper`'s `_env`, a transform's `_apply_transform` or `_inv_apply_transform`).
+
+    Raises:
+        RuntimeError: a release removed it; the message names the file to follow it.
+    """
+    value = getattr(owner, name, None)
+    if value is None:
+        raise RuntimeError(
+            f"TorchRL {torchrl.__version__}'s {type(owner).__name__} has changed: hexrl's "
+            f"hand-written collectors use its private {name!r}, which is missing; "
+            "hexrl/algorithms/_collector_state.py must follow the new release"
+        )
+    return value
 
 
 def collector_state(collector: Any) -> dict[str, Any]:

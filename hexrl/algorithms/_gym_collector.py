@@ -25,8 +25,8 @@ from torch import nn
 from torchrl.envs import EnvBase, GymWrapper, TransformedEnv
 from torchrl.envs.transforms import ClipTransform, DoubleToFloat, RewardSum
 
-from hexrl.algorithms._collector_state import is_torchrl_state
-from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
+from hexrl.algorithms._collector_state import is_torchrl_state, private
+from hexrl.algorithms._loop_collector import NEXT_KEYS, LoopCollector, flat_transforms
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 
 _ORDER = (DoubleToFloat, RewardSum, NormalizeObservation, ScaleReward)
@@ -62,7 +62,7 @@ def gym_pipeline(env: EnvBase) -> _Pipeline | str:
         env = env.base_env
     if not isinstance(env, GymWrapper):
         return f"the env is a {type(env).__name__}, not TorchRL's GymWrapper/GymEnv"
-    gym = env._env
+    gym = private(env, "_env")
     if env.device not in (None, torch.device("cpu")):
         return f"the env is on {env.device}, not the CPU"
     if env.batch_size:
@@ -121,9 +121,11 @@ class GymCollector(LoopCollector):
     def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
         super().__init__(env, policy, gym_pipeline)
         pipeline = self.pipeline
-        self._gym, self._clip = pipeline.gym, pipeline.clip
+        self._gym = pipeline.gym
+        clip = pipeline.clip
+        self._unclip = None if clip is None else private(clip, "_inv_apply_transform")
         self._envs = _sync_envs(pipeline.gym)
-        self._transforms = pipeline.transforms
+        self.transforms = pipeline.transforms
         self._batch = pipeline.batch_shape
         base = pipeline.base
         self._obs_dtype = base.observation_spec["observation"].dtype
@@ -152,39 +154,24 @@ class GymCollector(LoopCollector):
     def _reset_observation(self, obs: Any, mask: torch.Tensor | None) -> torch.Tensor:
         """The transformed observations of a reset (`mask` `[*B, 1]`: which envs; None: all),
         as the transforms' `_reset` give them: normalised, not counted in the statistics."""
-        x = torch.as_tensor(obs, dtype=self._obs_dtype)
-        for t in self._transforms:
-            if isinstance(t, DoubleToFloat) and t.in_keys:
-                x = t._apply_transform(x)
-            elif isinstance(t, NormalizeObservation):
-                x = t.stats.normalize(x, t.clip)
-            elif isinstance(t, ScaleReward):
-                t.reset_returns(None if mask is None else mask.reshape(-1))
-        return x
+        return self.at_reset(torch.as_tensor(obs, dtype=self._obs_dtype), mask)
 
     def _collect(self) -> TensorDict:
-        keys = ("observation", "action", "action_log_prob", "next_observation", "reward")
-        keys += ("terminated", "truncated", "done", "episode_reward")
+        keys = ("observation", "action", "action_log_prob", "next_observation", *NEXT_KEYS)
+        keys += ("episode_reward",)
         out: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
         obs, episode_reward = self._observation, self._episode_reward
         for _ in range(self.steps):
             action, log_prob = self.policy(obs)
-            sent = action if self._clip is None else self._clip._inv_apply_transform(action)
+            sent = action if self._unclip is None else self._unclip(action)
             raw_obs, raw_reward, terminated, truncated = self._step(sent.numpy())
             next_obs = torch.as_tensor(raw_obs, dtype=self._obs_dtype)
             reward = torch.as_tensor(raw_reward, dtype=self._reward_dtype).reshape(self._done_shape)
             terminated = torch.as_tensor(terminated).reshape(self._done_shape)
             truncated = torch.as_tensor(truncated).reshape(self._done_shape)
-            done = terminated | truncated
-            for t in self._transforms:
-                if isinstance(t, DoubleToFloat):
-                    next_obs = t._apply_transform(next_obs) if t.in_keys else next_obs
-                elif isinstance(t, RewardSum):
-                    episode_reward = episode_reward + reward
-                elif isinstance(t, NormalizeObservation):
-                    next_obs = t.observe(next_obs)
-                else:
-                    reward = t.scale(reward, done)
+            next_obs, reward, truncated, done, episode_reward, _ = self.after_step(
+                next_obs, reward, terminated, truncated, episode_reward
+            )
             values = (obs, action, log_prob, next_obs, reward, terminated, truncated, done)
             for key, value in zip(keys, (*values, episode_reward), strict=True):
                 out[key].append(value)
@@ -192,15 +179,7 @@ class GymCollector(LoopCollector):
             if done.any():
                 obs, episode_reward = self._reset_done(done, obs, episode_reward)
         self._observation, self._episode_reward = obs, episode_reward
-        dim = len(self._batch)
-        batch = [*self._batch, self.steps]
-        stacked = {key: torch.stack(values, dim) for key, values in out.items()}
-        nxt = {key: stacked.pop(key) for key in ("reward", "terminated", "truncated", "done")}
-        nxt["observation"] = stacked.pop("next_observation")
-        episode = stacked.pop("episode_reward")
-        if any(isinstance(t, RewardSum) for t in self._transforms):
-            nxt["episode_reward"] = episode
-        return TensorDict({**stacked, "next": TensorDict(nxt, batch)}, batch)
+        return self.stack(out, self._batch)
 
     def _step(self, action: np.ndarray) -> tuple[Any, Any, Any, Any]:
         """Gymnasium's step of every env: observations, rewards, terminated, truncated."""

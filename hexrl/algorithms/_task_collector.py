@@ -26,7 +26,7 @@ from torch import nn
 from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 
 from hexrl.algorithms._collector_state import is_torchrl_state
-from hexrl.algorithms._loop_collector import LoopCollector, flat_transforms
+from hexrl.algorithms._loop_collector import NEXT_KEYS, LoopCollector, flat_transforms
 from hexrl.envs.locomotion import LocomotionEnv
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 from hexrl.envs.stagger import StaggeredStarts
@@ -87,8 +87,7 @@ class TaskCollector(LoopCollector):
     def __init__(self, env: EnvBase, policy: nn.Module, frames_per_batch: int) -> None:
         super().__init__(env, policy, task_pipeline)
         pipeline = self.pipeline
-        self._base, self._transforms = pipeline.base, pipeline.transforms
-        self._kinds = {type(t) for t in pipeline.transforms}
+        self._base, self.transforms = pipeline.base, pipeline.transforms
         self._done_shape = tuple(self._base.full_done_spec["done"].shape)  # [N, 1]
         self.steps = frames_per_batch // self._base.batch_size.numel()
         self.reset()
@@ -124,40 +123,26 @@ class TaskCollector(LoopCollector):
         """`[N, O]` the observations after a reset of the envs `mask` `[N, 1]` selects (None:
         all), as the transforms' `_reset` give them: normalised, not counted in the
         statistics; the ended envs' discounted returns restart."""
-        x = self._base.task.observation()
-        for t in self._transforms:
-            if isinstance(t, NormalizeObservation):
-                x = t.stats.normalize(x, t.clip)
-            elif isinstance(t, ScaleReward):
-                t.reset_returns(None if mask is None else mask.reshape(-1))
-        return x
+        return self.at_reset(self._base.task.observation(), mask)
 
     def _collect(self) -> TensorDict:
-        keys = ("observation", "action", "action_log_prob", "next_observation", "reward")
-        keys += ("terminated", "truncated", "done", "distance", "shortened", "episode_reward")
-        out: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+        fitness = self._base.fitness_key
+        keys = ("observation", "action", "action_log_prob", "next_observation", *NEXT_KEYS)
+        keys += (fitness, "shortened", "episode_reward")
+        out: dict[str, list[torch.Tensor | None]] = {key: [] for key in keys}
         task, shape = self._base.task, self._done_shape
         obs, episode_reward = self._observation, self._episode_reward
-        shortened = None
         for _ in range(self.steps):
             action, log_prob = self.policy(obs)
             t = self._base.step_task(action)
-            reward = t.reward.reshape(shape)
-            terminated, truncated = t.diverged.reshape(shape), t.truncated.reshape(shape)
-            done = terminated | truncated
-            next_obs, distance = task.observation(), task.distance().reshape(shape)
-            for transform in self._transforms:
-                if isinstance(transform, StaggeredStarts):
-                    cut, shortened = transform.advance(done)
-                    truncated, done = truncated | cut, done | cut
-                elif isinstance(transform, RewardSum):
-                    episode_reward = episode_reward + reward
-                elif isinstance(transform, NormalizeObservation):
-                    next_obs = transform.observe(next_obs)
-                else:
-                    reward = transform.scale(reward, done)
+            terminated = t.diverged.reshape(shape)
+            next_obs, score = task.observation(), task.distance().reshape(shape)
+            next_obs, reward, truncated, done, episode_reward, shortened = self.after_step(
+                next_obs, t.reward.reshape(shape), terminated, t.truncated.reshape(shape),
+                episode_reward,
+            )  # fmt: skip
             values = (obs, action, log_prob, next_obs, reward, terminated, truncated, done)
-            values += (distance, shortened, episode_reward)
+            values += (score, shortened, episode_reward)
             for key, value in zip(keys, values, strict=True):
                 out[key].append(value)
             obs = next_obs
@@ -166,13 +151,4 @@ class TaskCollector(LoopCollector):
                 obs = torch.where(done, self._reset_observation(done), obs)
                 episode_reward = torch.where(done, 0.0, episode_reward)
         self._observation, self._episode_reward = obs, episode_reward
-        batch = [shape[0], self.steps]
-        nxt = {key: torch.stack(out.pop(key), 1) for key in keys[4:9]}
-        nxt["observation"] = torch.stack(out.pop("next_observation"), 1)
-        shortened, episode = out.pop("shortened"), out.pop("episode_reward")
-        if StaggeredStarts in self._kinds:
-            nxt["shortened"] = torch.stack(shortened, 1)
-        if RewardSum in self._kinds:
-            nxt["episode_reward"] = torch.stack(episode, 1)
-        root = {key: torch.stack(values, 1) for key, values in out.items()}
-        return TensorDict({**root, "next": TensorDict(nxt, batch)}, batch)
+        return self.stack(out, (shape[0],), more_next=(fitness,))

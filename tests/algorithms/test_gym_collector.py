@@ -12,6 +12,7 @@ from torchrl.envs import (
     DoubleToFloat,
     GymEnv,
     GymWrapper,
+    RewardSum,
     StepCounter,
     TransformedEnv,
 )
@@ -172,3 +173,30 @@ def test_one_sample_updates_the_statistics_bitwise_as_chans_formula():
     m2 = var * count + x.var(0, correction=0) * 1 + delta.square() * count * 1 / total
     assert torch.equal(stats.mean, mean + delta * 1 / total)
     assert torch.equal(stats.var, m2 / total) and torch.equal(stats.count, total)
+
+
+def test_a_transform_the_loops_do_not_apply_is_an_error_naming_it():
+    from hexrl.algorithms._loop_collector import LoopCollector
+
+    class Probe(LoopCollector):
+        def _collect(self):
+            raise NotImplementedError
+
+        def reset(self):
+            raise NotImplementedError
+
+    probe = Probe.__new__(Probe)  # the step alone, without an env to take apart
+    probe.transforms = [RewardSum(), StepCounter()]
+    zero, no = torch.zeros(2, 1), torch.zeros(2, 1, dtype=torch.bool)
+    with pytest.raises(TypeError, match="Probe does not apply StepCounter"):
+        probe.after_step(torch.zeros(2, 3), zero, no, no, zero)
+    probe.transforms = [RewardSum()]
+    out = probe.after_step(torch.zeros(2, 3), torch.ones(2, 1), no, no ^ True, torch.ones(2, 1))
+    assert out[3].all() and (out[4] == 2).all() and out[5] is None  # done, summed, no cut
+
+
+def test_a_torchrl_private_that_is_gone_names_the_file_to_follow_it():
+    from hexrl.algorithms._collector_state import private
+
+    with pytest.raises(RuntimeError, match="its private '_env', which is missing; hexrl/alg"):
+        private(object(), "_env")
