@@ -4,15 +4,19 @@
     (a) the raw physics, `backend.run_episodes` on the joint targets those exact offspring
     produce (computed beforehand from the same archive and generator state), and (m)
     `MAPElites.step()` with the default collector: select, mutate, evaluate, insert. Targets:
-    m/a >= 0.9 open loop, >= 0.8 closed loop. Closed loop (a) replays the recorded targets from
-    the noise-free pose, and the same offspring are also evaluated alone by each way of
-    collecting them (`Evaluator` with "Collector", "rollout" and "MultiSyncCollector" over 2
-    worker processes, which start before the first round), each on its own env.
+    m/a >= 0.9 open loop, >= 0.8 closed loop. Open loop, (o/a) is the step's time outside the
+    physics call (`backend.run_episodes`, timed inside the step) over (a): the step's own cost,
+    which two versions of hexrl compare on more steadily than m/a when the machine is shared
+    (m/a moves with the physics' time from call to call; o/a does not). Closed loop (a)
+    replays the recorded targets from the noise-free pose, and the same offspring are also
+    evaluated alone by each way of collecting them (`Evaluator` with "Collector", "rollout"
+    and "MultiSyncCollector" over 2 worker processes, which start before the first round),
+    each on its own env.
 (2) The median time to insert a batch of 200 into a 15,625-cell (5 bins, 6-D) archive, hexrl's
     `GridArchive.insert` next to pyribs' `GridArchive.add` on the same batches
     (`pip install ribs`, a benchmark-only extra: `pip install -e ".[bench]"`).
 
-    python benchmarks/map_elites.py [--rounds 5]
+    python benchmarks/map_elites.py [--rounds 5] [--controllers open_loop closed_loop]
 """
 
 from __future__ import annotations
@@ -37,7 +41,18 @@ def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
     me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0)
     me.step(), me.step()  # the random start and a first generation, untimed
     zeros = torch.zeros(200, 18, dtype=torch.float64)
-    rates = {"a": [], "m": []}
+    rates = {"a": [], "m": [], "o": []}
+    physics = env.backend.run_episodes
+    inside = [0.0]
+
+    def timed_physics(*args):
+        start = time.perf_counter()
+        try:
+            return physics(*args)
+        finally:
+            inside[0] += time.perf_counter() - start
+
+    env.backend.run_episodes = timed_physics  # the instance's attribute: this env only
     evaluators = {}
     if controller == "closed_loop":
         for name in COLLECTORS:
@@ -51,11 +66,15 @@ def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
         me.load_state_dict(state)
         targets = recorded_targets(replay, me.mlp, params)
         start = time.perf_counter()
-        env.backend.run_episodes(targets, zeros, zeros)
-        rates["a"].append(200 / (time.perf_counter() - start))
+        physics(targets, zeros, zeros)
+        raw = time.perf_counter() - start
+        rates["a"].append(200 / raw)
+        inside[0] = 0.0
         start = time.perf_counter()
         me.step()
-        rates["m"].append(200 / (time.perf_counter() - start))
+        step = time.perf_counter() - start
+        rates["m"].append(200 / step)
+        rates["o"].append((step - inside[0]) / raw)
         for name, evaluator in evaluators.items():
             start = time.perf_counter()
             evaluator(params)
@@ -101,16 +120,25 @@ def insertion(num_batches: int = 300) -> tuple[float, float | None]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument(
+        "--controllers",
+        nargs="+",
+        default=["open_loop", "closed_loop"],
+        choices=["open_loop", "closed_loop"],
+        help="which to time (default both)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)  # as `hexrl` does: the physics threads take the cores
     print(f"(1) evaluations/s, one generation of 200 per round, median of {args.rounds} rounds")
-    print(f"{'controller':<12}{'a raw':>9}{'m step':>9}{'m/a':>7}   per-round m/a")
-    for controller in ("open_loop", "closed_loop"):
+    print(f"{'controller':<12}{'a raw':>9}{'m step':>9}{'m/a':>7}{'o/a':>7}   per-round m/a")
+    for controller in args.controllers:
         r = evaluations(controller, args.rounds)
         ratio = [m / a for m, a in zip(r["m"], r["a"], strict=True)]
+        # Closed loop the step steps the physics rather than calling run_episodes: no o/a.
+        outside = f"{statistics.median(r['o']):>7.3f}" if controller == "open_loop" else "      -"
         print(
             f"{controller:<12}{statistics.median(r['a']):>9,.0f}{statistics.median(r['m']):>9,.0f}"
-            f"{statistics.median(ratio):>7.3f}   " + ", ".join(f"{x:.3f}" for x in ratio)
+            f"{statistics.median(ratio):>7.3f}{outside}   " + ", ".join(f"{x:.3f}" for x in ratio)
         )
         for name in COLLECTORS:
             if name in r:
