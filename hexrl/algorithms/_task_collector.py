@@ -1,18 +1,20 @@
-"""`TaskCollector`: PPO's batches from hexrl's locomotion env, stepped in one loop over its task.
+"""`TaskCollector`: PPO's batches from a task env's direct step, in one loop.
 
 Written by hand for the same reason as `GymCollector`: on the paper's closed-loop settings
 (512 envs x 64 steps a batch) TorchRL's `Collector`, `TransformedEnv` and the env's
 TensorDicts cost about 4 ms a step around about 12 ms of physics, most of it per-call work
 that does not grow with the envs; a partial reset, which staggered starts bring at almost
-every step, goes through the same stack again. The loop here calls the env's own step
-(`LocomotionEnv.step_task`, which checks the action as `step` does), the actor's sampler and
+every step, goes through the same stack again. The loop here calls the env's direct step
+(the task contract's `direct_step` and `direct_reset`, which do what `step` and `reset` do
+without the TensorDicts), the actor's sampler and
 the transforms' tensor functions (`StaggeredStarts.advance`, `NormalizeObservation.observe`,
 `ScaleReward.scale`) in the order the `TransformedEnv` applies them, and hands back the
 TensorDict the `Collector` would have: every key PPO reads, bitwise
 (tests/algorithms/test_task_collector.py).
 
-It takes the pipeline `PPO` builds on a `LocomotionEnv` on the CPU and nothing else;
-`task_pipeline` says why any other env is not one (PPO then uses TorchRL's `Collector`).
+It takes the pipeline `PPO` builds on a task env with a direct step (`LocomotionEnv`, any
+robot) on the CPU and nothing else; `task_pipeline` says why any other env is not one (PPO
+then uses TorchRL's `Collector`).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from torchrl.envs import EnvBase, RewardSum, TransformedEnv
 
 from hexrl.algorithms._collector_state import is_torchrl_state
 from hexrl.algorithms._loop_collector import NEXT_KEYS, LoopCollector, flat_transforms
-from hexrl.envs.locomotion import LocomotionEnv
+from hexrl.envs.contract import TaskEnv, has_direct_step
 from hexrl.envs.normalization import NormalizeObservation, ScaleReward
 from hexrl.envs.stagger import StaggeredStarts
 
@@ -37,22 +39,26 @@ _ORDER = (StaggeredStarts, RewardSum, NormalizeObservation, ScaleReward)
 
 @dataclass
 class _Pipeline:
-    """A `TransformedEnv` over a `LocomotionEnv`, taken apart."""
+    """A `TransformedEnv` over a task env with a direct step, taken apart."""
 
-    base: LocomotionEnv
+    base: TaskEnv
     transforms: list[Any]
     """In `_ORDER`."""
 
 
 def task_pipeline(env: EnvBase) -> _Pipeline | str:
-    """`env` taken apart for `TaskCollector`, or why it can't be: a `LocomotionEnv` on the
-    CPU inside `TransformedEnv`s of the transforms in `_ORDER`, each at most once."""
+    """`env` taken apart for `TaskCollector`, or why it can't be: a task env with the
+    contract's direct step, on the CPU, inside `TransformedEnv`s of the transforms in
+    `_ORDER`, each at most once."""
     transforms: list[Any] = []
     while isinstance(env, TransformedEnv):
         transforms = flat_transforms(env.transform) + transforms
         env = env.base_env
-    if not isinstance(env, LocomotionEnv):
-        return f"the env is a {type(env).__name__}, not hexrl's LocomotionEnv"
+    if not has_direct_step(env):
+        return (
+            f"the env is a {type(env).__name__}, which does not offer the task contract's "
+            "direct step (hexrl.envs.contract)"
+        )
     if env.device != torch.device("cpu"):
         return f"the env is on {env.device}, not the CPU"
     for t in transforms:
@@ -94,7 +100,6 @@ class TaskCollector(LoopCollector):
 
     def reset(self) -> None:
         """Resets every env and the transforms' per-episode state, as `env.reset()` does."""
-        self._base.task.reset(None)
         self._observation = self._reset_observation(None)
         self._episode_reward = torch.zeros(self._done_shape)
 
@@ -120,23 +125,24 @@ class TaskCollector(LoopCollector):
         self._episode_reward = state["carrier"]["episode_reward"].clone()
 
     def _reset_observation(self, mask: torch.Tensor | None) -> torch.Tensor:
-        """`[N, O]` the observations after a reset of the envs `mask` `[N, 1]` selects (None:
-        all), as the transforms' `_reset` give them: normalised, not counted in the
+        """Resets the envs `mask` `[N, 1]` selects (None: all) and returns `[N, O]` their
+        observations as the transforms' `_reset` give them: normalised, not counted in the
         statistics; the ended envs' discounted returns restart."""
-        return self.at_reset(self._base.task.observation(), mask)
+        observation = self._base.direct_reset(None if mask is None else mask.reshape(-1))
+        return self.at_reset(observation, mask)
 
     def _collect(self) -> TensorDict:
         fitness = self._base.fitness_key
         keys = ("observation", "action", "action_log_prob", "next_observation", *NEXT_KEYS)
         keys += (fitness, "shortened", "episode_reward")
         out: dict[str, list[torch.Tensor | None]] = {key: [] for key in keys}
-        task, shape = self._base.task, self._done_shape
+        shape = self._done_shape
         obs, episode_reward = self._observation, self._episode_reward
         for _ in range(self.steps):
             action, log_prob = self.policy(obs)
-            t = self._base.step_task(action)
-            terminated = t.diverged.reshape(shape)
-            next_obs, score = task.observation(), task.distance().reshape(shape)
+            t = self._base.direct_step(action)
+            terminated = t.terminated.reshape(shape)
+            next_obs, score = t.observation, t.fitness.reshape(shape)
             next_obs, reward, truncated, done, episode_reward, shortened = self.after_step(
                 next_obs, t.reward.reshape(shape), terminated, t.truncated.reshape(shape),
                 episode_reward,
@@ -147,7 +153,6 @@ class TaskCollector(LoopCollector):
                 out[key].append(value)
             obs = next_obs
             if done.any():
-                task.reset(done.reshape(-1))
                 obs = torch.where(done, self._reset_observation(done), obs)
                 episode_reward = torch.where(done, 0.0, episode_reward)
         self._observation, self._episode_reward = obs, episode_reward

@@ -31,13 +31,18 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
 - optionally offers a fast path: where every episode sees the same observations whatever its
   actions (an open-loop controller without reset noise), `fixed_observations()` returns them
   `[T, O]` and `run_fixed(action [B, T, A])` runs B whole episodes at once, bitwise equal to
-  stepping them; elsewhere `fixed_observations()` returns None.
+  stepping them; elsewhere `fixed_observations()` returns None;
+- optionally offers a direct step, for loops written by hand around the env (PPO's
+  `TaskCollector`): `direct_reset(mask)` does what `reset` does to the envs `mask` `[N]` bool
+  selects (None: all) and returns every env's observation `[N, O]`; `direct_step(action)` does
+  what `step` does and returns a `DirectStep` of the entries `step` would write, as plain
+  tensors (`has_direct_step` checks for both).
 """
 
 from __future__ import annotations
 
 import inspect
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import torch
 from tensordict import TensorDictBase
@@ -76,6 +81,32 @@ class TaskEnv(Protocol):
 
     def set_state(self, state: dict) -> None:
         """Restores what `get_state` returned."""
+
+
+class DirectStep(NamedTuple):
+    """What `direct_step` returns for N envs: the entries `step` writes under `"next"`, as
+    tensors of the batch `[N]` without the trailing 1.
+
+    Attributes:
+        observation: `[N, O]` float32, after the step.
+        reward: `[N]` float32.
+        terminated: `[N]` bool, the episode ended early (e.g. the physics diverged).
+        truncated: `[N]` bool, the episode reached `episode_steps`.
+        fitness: `[N]` float32, what `step` reports under `fitness_key`.
+    """
+
+    observation: torch.Tensor
+    reward: torch.Tensor
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+    fitness: torch.Tensor
+
+
+def has_direct_step(env: object) -> bool:
+    """Whether `env` implements the task contract and its optional direct step."""
+    return is_task_env(env) and all(
+        callable(getattr(env, name, None)) for name in ("direct_reset", "direct_step")
+    )
 
 
 _NAMES = (

@@ -10,6 +10,7 @@ from torchrl.envs import EnvBase
 
 from hexrl._checks import check_positive_int, check_tensor
 from hexrl.envs.backends import available_cores
+from hexrl.envs.contract import DirectStep
 from hexrl.envs.physics import PhysicsBackend, make_backend
 from hexrl.envs.task import LocomotionTask, Transition, clock, observation_dim
 
@@ -205,12 +206,12 @@ class LocomotionEnv(EnvBase):
         action = tensordict.get("action", None)
         if action is None:
             raise KeyError("the input tensordict has no 'action' entry")
-        t = self.step_task(action)
+        t = self._step_task(action)
         return self._output(t.contact, t.diverged, t.diverged, t.truncated, t.reward)
 
-    def step_task(self, action: torch.Tensor) -> Transition:
-        """One control step of the task on `[N, J]` actions, checked as `step` checks them,
-        without the TensorDict around it (`step` is this and `_output`)."""
+    def _step_task(self, action: torch.Tensor) -> Transition:
+        """One control step of the task on `[N, J]` actions, checked (`step` is this and
+        `_output`)."""
         # On a GPU the finiteness check would wait for the device every step; a NaN action
         # there makes the physics diverge instead, which ends the episode (`terminated`).
         check_tensor(
@@ -221,6 +222,20 @@ class LocomotionEnv(EnvBase):
             finite=self.device.type == "cpu",
         )
         return self.task.step(action)
+
+    def direct_reset(self, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """The task contract's direct reset: starts new episodes in the envs `mask` `[N]` bool
+        selects (None: all), as `reset` does, and returns every env's `[N, O]` observation."""
+        self.task.reset(mask)
+        return self.task.observation()
+
+    def direct_step(self, action: torch.Tensor) -> DirectStep:
+        """The task contract's direct step: `step` on `[N, J]` actions (checked as `step`
+        checks them), returning its entries without the TensorDict around them."""
+        t = self._step_task(action)
+        return DirectStep(
+            self.task.observation(), t.reward, t.diverged, t.truncated, self.task.distance()
+        )
 
     def _set_seed(self, seed: int | None) -> None:
         self.task.seed(seed)

@@ -100,7 +100,8 @@ def test_auto_takes_torchrls_collector_where_the_loop_does_not_apply():
     assert not isinstance(ppo.collector, TaskCollector)
     assert ppo.step()["ppo/learning_rate"] > 0
     assert task_pipeline(hexrl.make_env("gym:Pendulum-v1")) == (
-        "the env is a GymEnv, not hexrl's LocomotionEnv"
+        "the env is a GymEnv, which does not offer the task contract's direct step "
+        "(hexrl.envs.contract)"
     )
     twice = TransformedEnv(env, StaggeredStarts(N, 333))
     twice = TransformedEnv(twice, StaggeredStarts(N, 333))

@@ -254,3 +254,30 @@ def test_up_is_the_torsos_up_axis_and_a_key_of_the_contract():
     assert torso_up(qpos).tolist() == pytest.approx([1.0, 0.0, -1.0, -1.0], abs=1e-7)
     td = env.rollout(5, break_when_any_done=False)
     assert torch.equal(td["next", "up"][:, -1, 0], torso_up(env.backend.qpos))
+
+
+def test_direct_step_and_reset_write_what_step_and_reset_write(make_hexapod):
+    from hexrl.envs.contract import has_direct_step
+
+    stepped = make_hexapod(controller="closed_loop", num_envs=3, seed=4)
+    direct = make_hexapod(controller="closed_loop", num_envs=3, seed=4)
+    assert has_direct_step(direct) and not has_direct_step(torch.nn.Linear(1, 1))
+    td = stepped.reset()
+    assert torch.equal(direct.direct_reset(), td["observation"])
+    action = random_actions(3, 40, seed=2)
+    for t in range(40):
+        if t == 25:  # a partial reset of envs 0 and 2 mid-episode
+            mask = torch.tensor([True, False, True])
+            td = stepped.reset(td.set("_reset", mask[:, None]))
+            assert torch.equal(direct.direct_reset(mask), td["observation"])
+        td["action"] = action[:, t]
+        out = stepped.step(td)["next"]
+        got = direct.direct_step(action[:, t])
+        assert torch.equal(got.observation, out["observation"])
+        assert torch.equal(got.reward, out["reward"][:, 0])
+        assert torch.equal(got.terminated, out["terminated"][:, 0])
+        assert torch.equal(got.truncated, out["truncated"][:, 0])
+        assert torch.equal(got.fitness, out[stepped.fitness_key][:, 0])
+        td = out
+    with pytest.raises(ValueError, match=r"action must have shape \[3, 18\], got \[3, 17\]"):
+        direct.direct_step(torch.zeros(3, 17))
