@@ -146,9 +146,11 @@ class GymCollector(LoopCollector):
         episodes'."""
         return {"frames": self.frames, "iter": self.iterations}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
+    def load_state_dict(self, state: dict[str, Any], *, carrier: bool = False) -> None:
         """Restores `state_dict()`'s counters, or a TorchRL `Collector`'s (`_collector_state`:
-        its `iter` indexes the last batch, one less than the batches counted)."""
+        its `iter` indexes the last batch, one less than the batches counted); a carrier,
+        which a Gymnasium env's episodes can't continue from, is never read (`carrier` is
+        the other collectors' argument)."""
         self.frames, self.iterations = state["frames"], state["iter"] + is_torchrl_state(state)
 
     def _reset_observation(self, obs: Any, mask: torch.Tensor | None) -> torch.Tensor:

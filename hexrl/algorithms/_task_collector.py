@@ -116,11 +116,14 @@ class TaskCollector(LoopCollector):
             },
         }
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
+    def load_state_dict(self, state: dict[str, Any], *, carrier: bool = True) -> None:
         """Restores what `state_dict` returned, or a TorchRL `Collector`'s state from
         `hexrl.algorithms._collector_state` (whose carrier holds the same two entries, and
-        whose `iter` is the last batch's index, from 0: one less than the batches counted)."""
+        whose `iter` is the last batch's index, from 0: one less than the batches counted);
+        the counters alone if not `carrier`."""
         self.frames, self.iterations = state["frames"], state["iter"] + is_torchrl_state(state)
+        if not carrier:
+            return
         self._observation = state["carrier"]["observation"].clone()
         self._episode_reward = state["carrier"]["episode_reward"].clone()
 

@@ -2,16 +2,20 @@
 pieces; the paper's text says only that the Python PPO "is ported to C++".
 
 One `step()` is one PPO iteration: TorchRL's `Collector` gathers `frames_per_batch` frames
-from the env (on hexrl's locomotion env `TaskCollector`, on a Gymnasium env `GymCollector`:
-the same batches from a loop over the env's tensors or arrays), `GAE` computes advantages
-once, and `ClipPPOLoss` is minimised for `num_epochs` passes over `num_minibatches`
-minibatches drawn without replacement from a `ReplayBuffer`, with Adam and a global
-gradient-norm clip (hexapod-facts §4). For speed, the envs can start out of phase
+from the env (on a task env with a direct step `TaskCollector`, on a Gymnasium env
+`GymCollector`: the same batches from a loop over the env's tensors or arrays), `GAE`
+computes advantages once, and `ClipPPOLoss` is minimised for `num_epochs` passes over
+`num_minibatches` minibatches drawn without replacement from a `ReplayBuffer`, with Adam and
+a global gradient-norm clip (hexapod-facts §4). For speed, the envs can start out of phase
 (`staggered_starts`) and the update can be compiled (`compile`).
 
 The actor's mean network is an `hexrl.policies.MLPPolicy` with a linear head (trained in its
 matrix-product mode), so `policy()` is that same module, frozen and exact, behind the frozen
 observation normalisation: it replays, exports and renders like an archive elite.
+
+The parts (networks, loss, update, buffer, collector) are built in
+`hexrl.algorithms._ppo_parts`; this module holds `PPOConfig`, the algorithm that runs them and
+the upgrade of older checkpoints.
 """
 
 from __future__ import annotations
@@ -26,29 +30,16 @@ from typing import Any
 
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
-from torchrl.collectors import Collector
-from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer, Unbounded
-from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
-from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
-from torchrl.modules import ProbabilisticActor, ValueOperator
-from torchrl.objectives import ClipPPOLoss
-from torchrl.objectives.value import GAE
+from torchrl.envs import EnvBase
 
 from hexrl import portable
 from hexrl._checks import at_least, check_choice
-from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.algorithms._compile import compile_update
-from hexrl.algorithms._gym_collector import GymCollector, gym_pipeline
-from hexrl.algorithms._loop_collector import LoopCollector
-from hexrl.algorithms._sampler import GaussianSampler, PortableNormal
-from hexrl.algorithms._task_collector import TaskCollector, task_pipeline
+from hexrl.algorithms._ppo_parts import LOGGED, build_parts, init_weights
 from hexrl.algorithms.base import Algorithm, NetOptions
 from hexrl.envs.contract import is_task_env
-from hexrl.envs.normalization import NormalizeObservation, ScaleReward
-from hexrl.envs.stagger import StaggeredStarts
-from hexrl.policies import MLPPolicy, NormalizedPolicy
+from hexrl.envs.normalization import NormalizeObservation
+from hexrl.policies import NormalizedPolicy
 
 _LOSS_KEYS = (
     "observation",
@@ -60,26 +51,8 @@ _LOSS_KEYS = (
 )
 """What a minibatch needs: `ClipPPOLoss` with precomputed advantages and value clipping."""
 
-_LOGGED = {
-    "loss_objective": "policy_loss",
-    "loss_critic": "value_loss",
-    "kl_approx": "kl_approx",
-    "clip_fraction": "clip_fraction",
-}
-"""`ClipPPOLoss`'s outputs averaged over an iteration's minibatches, and their `ppo/` names."""
-
 COLLECTORS = ("auto", "Collector", "task", "gymnasium")
 """`PPOConfig.collector`'s choices."""
-
-
-def _continuous_action_dim(env: EnvBase) -> int:
-    spec = env.action_spec
-    if not (isinstance(spec, Bounded | Unbounded) and spec.dtype.is_floating_point):
-        raise ValueError(
-            f"PPO needs a continuous action spec (Bounded or Unbounded floats), but the env's "
-            f"action_spec is {type(spec).__name__} of {spec.dtype}"
-        )
-    return spec.shape[-1]
 
 
 @dataclass
@@ -209,110 +182,32 @@ class PPO(Algorithm):
 
     def __init__(self, env: EnvBase, *, seed: int | None = None, **params: Any) -> None:
         self.config = c = self.configure(params)
-        num_envs = env.batch_size.numel()
-        c.check_num_envs(num_envs)
-        frames_per_batch, num_minibatches = c.frames_per_batch, c.num_minibatches
-        gamma, lmbda = c.gamma, c.lmbda
-        action_dim = _continuous_action_dim(env)
-        observation_dim = env.observation_spec["observation"].shape[-1]
+        c.check_num_envs(env.batch_size.numel())
         self.env = env
         self.frames = 0
         self.iterations = 0
         self.hidden = list(c.hidden)
-        self.frames_per_batch = frames_per_batch
-        self.num_minibatches, self.num_epochs = num_minibatches, c.num_epochs
+        self.frames_per_batch = c.frames_per_batch
+        self.num_minibatches, self.num_epochs = c.num_minibatches, c.num_epochs
         self.learning_rate, self.max_grad_norm = float(c.learning_rate), float(c.max_grad_norm)
         self.log_std_init = float(c.log_std_init)
         self.fitness_name = env.fitness_key if is_task_env(env) else None
         """The task env's fitness (its episodes' metrics: `train/<fitness_name>_mean`); None
         off the task contract (then `train/return_mean`)."""
-
-        self._device = device = env.device if env.device is not None else torch.device("cpu")
-        transforms = _transforms(env, c, observation_dim)
-        self.stagger = next((t for t in transforms if isinstance(t, StaggeredStarts)), None)
-        """The `StaggeredStarts` transform (`staggered_starts`), else None."""
-        self.train_env = TransformedEnv(env, Compose(*transforms).to(device), auto_unwrap=False)
-        """The env PPO collects from: `env` plus episode returns and the normalisations."""
-
-        # Matrix products in training; `policy()` is the same network, exact (`MLPPolicy`).
-        self.mean = MLPPolicy([observation_dim, *self.hidden, action_dim], "linear", exact=False)
-        self.value = MLPPolicy([observation_dim, *self.hidden, 1], "linear", exact=False)
-        self.scale = AddStateIndependentNormalScale(action_dim, init_value=self.log_std_init)
-        for module in (self.mean, self.value, self.scale):
-            module.to(device)  # the env's: collection and updates stay on one device
-        net = nn.Sequential(self.mean, self.scale)
-        self.actor = ProbabilisticActor(
-            TensorDictModule(net, ["observation"], ["loc", "scale"]),
-            in_keys=["loc", "scale"],
-            distribution_class=PortableNormal,
-            return_log_prob=True,
-        )
-        self.critic = ValueOperator(self.value, in_keys=["observation"])
-        self.loss = ClipPPOLoss(
-            self.actor,
-            self.critic,
-            clip_epsilon=c.clip_epsilon,
-            clip_value=True,
-            entropy_bonus=c.entropy_coeff > 0,
-            entropy_coeff=c.entropy_coeff,
-            # TorchRL's "l2" is (V - target)² without PPO2's ½.
-            critic_coeff=c.value_coeff / 2,
-            loss_critic_type="l2",
-            normalize_advantage=True,
-            # Computed once per batch in `step` instead, as PPO2 logs it.
-            log_explained_variance=False,
-            # The modules are used as they are: no per-call parameter swapping.
-            functional=False,
-        )
-        self.gae = GAE(gamma=gamma, lmbda=lmbda, value_network=self.critic)
-        if not c.bootstrap_truncated:
-            self.gae.set_keys(terminated="done")
-        self._params = list(self.loss.parameters())
-        self.optimizer = torch.optim.Adam(
-            self._params, lr=self.learning_rate, eps=c.adam_eps, fused=True
-        )
-        self._update = self._eager_update
-        if c.compile:
-            self._update = compile_update(
-                self.loss, self._minibatch_losses, self.optimizer, self.max_grad_norm
-            )
-        self.buffer = ReplayBuffer(
-            storage=LazyTensorStorage(frames_per_batch, device=device),
-            sampler=SamplerWithoutReplacement(),
-            # One sample is an epoch, the batch permuted, which `_iterate` splits into
-            # minibatches: those that sampling them one by one gives, gathered in one go.
-            batch_size=frames_per_batch,
-        )
-        # The actor's draw, without its TensorDict modules (the loss keeps those).
-        self.collector = _collector(self.train_env, GaussianSampler(net), c)
+        self._device = env.device if env.device is not None else torch.device("cpu")
+        self.parts = p = build_parts(env, c)
+        """Everything PPO is built from (`hexrl.algorithms._ppo_parts`); the attributes below
+        are its entries."""
+        self.train_env, self.stagger, self.collector = p.train_env, p.stagger, p.collector
+        self.mean, self.value, self.scale = p.mean, p.value, p.scale
+        self.actor, self.critic, self.loss, self.gae = p.actor, p.critic, p.loss, p.gae
+        self.optimizer, self.buffer, self._update = p.optimizer, p.buffer, p.update
         self._batches = iter(self.collector)
         self._fresh_episodes = False
-        self._init_weights(seed)
-
-    def _init_weights(self, seed: int | None) -> None:
-        """PPO2's initialisation: orthogonal, gain sqrt(2) on hidden layers, 0.01 on the
-        policy head and 1 on the value head, zero biases, log-std at `log_std_init`. The
-        orthogonal matrices are `hexrl.portable.orthogonal`'s, the same on every CPU."""
-        generator = torch.Generator()
-        if seed is None:
-            generator.seed()
-        else:
-            generator.manual_seed(seed)
-        for net, head_gain in ((self.mean, 0.01), (self.value, 1.0)):
-            linears = net.layers
-            for k, linear in enumerate(linears):
-                gain = head_gain if k == len(linears) - 1 else math.sqrt(2)
-                # Drawn on the CPU (the generator's device), then copied to the weights'.
-                weight = portable.orthogonal(*linear.weight.shape, gain, generator=generator)
-                with torch.no_grad():
-                    linear.weight.copy_(weight)
-                nn.init.zeros_(linear.bias)
-        with torch.no_grad():
-            self.scale.state_independent_scale.fill_(self.log_std_init)
-        self.optimizer.state.clear()
+        init_weights(p, self.log_std_init, seed)
 
     def set_seed(self, seed: int) -> None:
-        self._init_weights(seed)
+        init_weights(self.parts, self.log_std_init, seed)
         self.env.set_seed(seed)
         if self.stagger is not None:
             self.stagger.restart()
@@ -345,7 +240,7 @@ class PPO(Algorithm):
             self.gae(data)
         self.buffer.empty()
         self.buffer.extend(data.select(*_LOSS_KEYS).reshape(-1))
-        sums = torch.zeros(len(_LOGGED), device=self._device)
+        sums = torch.zeros(len(LOGGED), device=self._device)
         size = self.frames_per_batch // self.num_minibatches
         for _ in range(self.num_epochs):
             for minibatch in self.buffer.sample().split(size):
@@ -356,7 +251,7 @@ class PPO(Algorithm):
         steps = self.num_epochs * self.num_minibatches
         means = [total / steps for total in sums.tolist()]
         metrics = {
-            **{f"ppo/{name}": mean for name, mean in zip(_LOGGED.values(), means, strict=True)},
+            **{f"ppo/{name}": mean for name, mean in zip(LOGGED.values(), means, strict=True)},
             "ppo/entropy": self.entropy(),
             "ppo/explained_variance": _explained_variance(data),
             "ppo/learning_rate": self.learning_rate,
@@ -366,26 +261,6 @@ class PPO(Algorithm):
         }
         metrics.update(_episode_metrics(data, self.fitness_name))
         return metrics
-
-    def _eager_update(self, batch: TensorDictBase) -> torch.Tensor:
-        """One minibatch's update (the loss, its backward, the clip, Adam's step); returns
-        `[4]` the values `_LOGGED` names. `compile: true` replaces it with `compile_update`'s
-        one graph of the same."""
-        total, logged = self._minibatch_losses(batch)
-        self.optimizer.zero_grad()
-        total.backward()
-        nn.utils.clip_grad_norm_(self._params, self.max_grad_norm, foreach=True)
-        self.optimizer.step()
-        return logged
-
-    def _minibatch_losses(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        """The loss to minimise on one minibatch, and `[4]` the detached values `_LOGGED`
-        names."""
-        losses = self.loss(batch)
-        total = losses["loss_objective"] + losses["loss_critic"]
-        if self.loss.entropy_bonus:
-            total = total + losses["loss_entropy"]
-        return total, torch.stack([losses[key].detach() for key in _LOGGED])
 
     def entropy(self) -> float:
         """The policy's entropy in nats; state-independent, as its deviation is."""
@@ -425,11 +300,7 @@ class PPO(Algorithm):
             "optimizer": self.optimizer.state_dict(),
             "transforms": self.train_env.transform.state_dict(),
             "env": self.env.get_state() if is_task_env(self.env) else None,
-            "collector": (
-                self.collector.state_dict()
-                if isinstance(self.collector, LoopCollector)
-                else collector_state(self.collector)
-            ),
+            "collector": self.collector.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -439,24 +310,13 @@ class PPO(Algorithm):
         self.critic.load_state_dict(state["critic"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.train_env.transform.load_state_dict(state["transforms"])
-        if state["env"] is None:
-            if isinstance(self.collector, GymCollector):
-                self.collector.load_state_dict(state["collector"])
-            else:
-                load_collector_state(self.collector, state["collector"], carrier=False)
+        if state["env"] is None:  # an env that can't be saved: its episodes start afresh
+            self.collector.load_state_dict(state["collector"], carrier=False)
             self.collector.reset()
             self._fresh_episodes = True
             return
         self.env.set_state(state["env"])
-        if isinstance(self.collector, TaskCollector):
-            self.collector.load_state_dict(state["collector"])
-        elif state["collector"].get("by") == "TaskCollector":
-            raise ValueError(
-                "the state was collected by TaskCollector (collector: task or auto), whose "
-                "carrier TorchRL's Collector can't continue from; load it with collector: auto"
-            )
-        else:
-            load_collector_state(self.collector, state["collector"])
+        self.collector.load_state_dict(state["collector"])
 
 
 _OLD_LAYER = {
@@ -486,56 +346,6 @@ def _upgrade(state: dict[str, Any], batch: list[int]) -> dict[str, Any]:
         "carrier_batch": batch,
     }
     return state
-
-
-_LOOPS = {"task": (task_pipeline, TaskCollector), "gymnasium": (gym_pipeline, GymCollector)}
-"""The collectors written as loops, each after what says whether it can step an env (the
-pipeline, or why not)."""
-
-
-def _collector(env: EnvBase, sampler: GaussianSampler, c: PPOConfig) -> Any:
-    """`c.collector`'s collector of `c.frames_per_batch` frames from `env` with `sampler`."""
-    choice = c.collector
-    if choice == "auto":
-        fits = (n for n, (take_apart, _) in _LOOPS.items() if not isinstance(take_apart(env), str))
-        choice = next(fits, "Collector")
-    if choice in _LOOPS:
-        try:
-            return _LOOPS[choice][1](env, sampler, c.frames_per_batch)
-        except ValueError as error:
-            raise ValueError(f"collector={choice!r}: {error}; use collector='Collector'") from None
-    with warnings.catch_warnings():
-        # The collector warns that the env may hold policy transforms; it holds none.
-        warnings.simplefilter("ignore", FutureWarning)
-        return Collector(
-            env,
-            TensorDictModule(sampler, ["observation"], ["action", "action_log_prob"]),
-            frames_per_batch=c.frames_per_batch,
-            total_frames=-1,
-            auto_register_policy_transforms=False,
-            trust_policy=True,
-        )
-
-
-def _transforms(env: EnvBase, c: PPOConfig, observation_dim: int) -> list:
-    """What PPO puts between the env and the collector, in order: the staggered starts (which
-    end episodes, so the others see those ends), episode returns, the normalisations."""
-    num_envs = env.batch_size.numel()
-    transforms = []
-    if c.staggered_starts:
-        steps = getattr(env, "episode_steps", None)
-        if not isinstance(steps, int):
-            raise ValueError(
-                "staggered_starts needs a task env (episodes of a fixed length, "
-                f"`episode_steps`); {type(env).__name__} has none"
-            )
-        transforms.append(StaggeredStarts(num_envs, steps))
-    transforms.append(RewardSum())
-    if c.normalize_observations:
-        transforms.append(NormalizeObservation((observation_dim,)))
-    if c.normalize_rewards:
-        transforms.append(ScaleReward(num_envs, gamma=c.gamma))
-    return transforms
 
 
 def _explained_variance(data: TensorDictBase) -> float:

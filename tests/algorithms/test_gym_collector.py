@@ -90,7 +90,8 @@ def test_auto_picks_the_loop_for_gymnasium_envs_and_the_task_loop_for_task_envs(
     task = PPO(make_hexapod(num_envs=2), **settings)
     assert type(task.collector).__name__ == "TaskCollector"
     forced = PPO(make_hexapod(num_envs=2), collector="Collector", **settings)
-    assert type(forced.collector).__name__ == "Collector"
+    assert type(forced.collector).__name__ == "TorchRLCollector"  # the adapter, around
+    assert type(forced.collector.collector).__name__ == "Collector"  # TorchRL's own
     with pytest.raises(
         ValueError,
         match=r"collector='gymnasium': GymCollector can't step this env: the env is a "
