@@ -108,10 +108,11 @@ class PPOConfig(NetOptions):
 
     collector: str = "auto"
     """How batches are collected: "Collector" (TorchRL's `Collector`), "task"
-    (`TaskCollector`: hexrl's locomotion env stepped in one loop over its task), "gymnasium"
+    (`TaskCollector`: a task env stepped in one loop over its direct step), "gymnasium"
     (`GymCollector`: a Gymnasium env stepped in one loop over its arrays), or "auto": "task"
-    or "gymnasium" where the env is one that loop can step (a `LocomotionEnv` or
-    `hexrl.make_env("gym:...")`, on the CPU), "Collector" otherwise. The loops give the
+    or "gymnasium" where the env is one that loop can step (a task env with the contract's
+    direct step, such as a `LocomotionEnv`, or `hexrl.make_env("gym:...")`, on the CPU),
+    "Collector" otherwise. The loops give the
     `Collector`'s batches bitwise, in less time."""
 
     def __post_init__(self) -> None:
