@@ -32,6 +32,10 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
   actions (an open-loop controller without reset noise), `fixed_observations()` returns them
   `[T, O]` and `run_fixed(action [B, T, A])` runs B whole episodes at once, bitwise equal to
   stepping them; elsewhere `fixed_observations()` returns None;
+- optionally repeats its starts: `like(num_envs, seed=s, starts=K)` gives a copy whose env i
+  starts every episode as env `i % K` of `like(K, seed=s)` does (K seeded starts along the
+  batch, so that many policies are evaluated from the same K starts; `has_repeated_starts`
+  checks for it);
 - optionally offers a direct step, for loops written by hand around the env (PPO's
   `TaskCollector`): `direct_reset(mask)` does what `reset` does to the envs `mask` `[N]` bool
   selects (None: all) and returns every env's observation `[N, O]`; `direct_step(action)` does
@@ -107,6 +111,13 @@ def has_direct_step(env: object) -> bool:
     return is_task_env(env) and all(
         callable(getattr(env, name, None)) for name in ("direct_reset", "direct_step")
     )
+
+
+def has_repeated_starts(env: object) -> bool:
+    """Whether `env` implements the task contract and its `like` takes `starts`."""
+    if not is_task_env(env):
+        return False
+    return "starts" in inspect.signature(env.like).parameters
 
 
 _NAMES = (

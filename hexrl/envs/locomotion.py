@@ -36,6 +36,9 @@ class LocomotionEnv(EnvBase):
         num_threads: threads of the "mujoco" backend's pool; default all cores this process
             may use ("warp" takes none).
         seed: seeds the reset noise; env i's episodes depend only on the seed and on i.
+        starts: None (default), or K: env i starts its episodes as env `i % K` of an env with
+            K envs and the same seed does (the task contract's repeated starts: K seeded
+            starts along the batch, e.g. to evaluate many policies from the same K starts).
         device: the backend's device; default the backend's own ("cpu" for "mujoco", "cuda"
             for "warp", which also runs on "cpu").
         contact: "any" (default): a leg's contact flag counts any contact of its lower leg, as
@@ -90,6 +93,7 @@ class LocomotionEnv(EnvBase):
         device: str | torch.device | None = None,
         contact: str = "any",
         backend_options: dict | None = None,
+        starts: int | None = None,
     ) -> None:
         check_positive_int("num_envs", num_envs)
         obs_dim = observation_dim(controller, robot)
@@ -117,6 +121,7 @@ class LocomotionEnv(EnvBase):
             "device": str(physics.device),
             "contact": contact,
             "backend_options": self.backend_options,
+            "starts": starts,
         }
         """The constructor's arguments: `type(env)(**env.settings)` builds a twin (in another
         process, too)."""
@@ -127,7 +132,7 @@ class LocomotionEnv(EnvBase):
         self.backend_name = backend
         """The backend's registered name."""
         self.task = LocomotionTask(
-            physics, controller, reset_noise_scale=reset_noise_scale, seed=seed
+            physics, controller, reset_noise_scale=reset_noise_scale, seed=seed, starts=starts
         )
         self.episode_steps = self.frames_per_episode = self.robot.episode_steps
         """T: episodes end by then, and an algorithm charges T frames per episode."""
@@ -275,10 +280,13 @@ class LocomotionEnv(EnvBase):
         """The task contract's fast path: `run_open_loop`."""
         return self.run_open_loop(action)
 
-    def like(self, num_envs: int, *, seed: int | None = None) -> LocomotionEnv:
+    def like(
+        self, num_envs: int, *, seed: int | None = None, starts: int | None = None
+    ) -> LocomotionEnv:
         """A new env of this robot, controller, backend, device, contact rule, reset noise and
-        threads, with `num_envs` envs (the task contract's copy, for evaluations)."""
-        return type(self)(**{**self.settings, "num_envs": num_envs, "seed": seed})
+        threads, with `num_envs` envs (the task contract's copy, for evaluations), its starts
+        repeated every `starts` envs if given (the contract's repeated starts)."""
+        return type(self)(**{**self.settings, "num_envs": num_envs, "seed": seed, "starts": starts})
 
     def get_state(self) -> dict:
         """Everything the N envs need to continue bitwise: physics, episode counters and each

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from hexrl._checks import check_choice
+from hexrl._checks import check_choice, check_positive_int
 from hexrl.envs.physics import JOINT_QPOS, PhysicsBackend, torso_up
 from hexrl.envs.robots import HEXAPOD, Robot, get_robot
 
@@ -118,6 +118,9 @@ class LocomotionTask:
             and 0 open loop, the paper's PPO code's default).
         seed: seeds the reset noise. Env i draws from its own stream, so its episodes do not
             depend on N or on the other envs.
+        starts: None (default), or K: env i draws from stream `i % K` instead, so its
+            episodes start as env `i % K`'s of a task with K envs and the same seed do (K
+            seeded starts, repeated along the batch).
     """
 
     def __init__(
@@ -127,8 +130,12 @@ class LocomotionTask:
         *,
         reset_noise_scale: float | None = None,
         seed: int | None = None,
+        starts: int | None = None,
     ) -> None:
         check_choice("controller", controller, CONTROLLERS)
+        if starts is not None:
+            check_positive_int("starts", starts)
+        self.starts = starts
         self.robot = backend.robot
         if reset_noise_scale is None:
             reset_noise_scale = self.robot.reset_noise[controller]
@@ -147,8 +154,11 @@ class LocomotionTask:
 
     def seed(self, seed: int | None) -> None:
         """Restarts the reset-noise stream of every env from `seed`."""
-        children = np.random.SeedSequence(seed).spawn(self.backend.num_envs)
-        self._rngs = [np.random.default_rng(child) for child in children]
+        n = self.backend.num_envs
+        # SeedSequence's child k depends on the seed and k alone, so env i % K's stream here is
+        # env i % K's of a task with K envs.
+        children = np.random.SeedSequence(seed).spawn(n if self.starts is None else self.starts)
+        self._rngs = [np.random.default_rng(children[i % len(children)]) for i in range(n)]
 
     def state_dict(self) -> dict:
         """Episode bookkeeping, reset-noise streams and physics: resuming from it is bitwise."""

@@ -281,3 +281,22 @@ def test_direct_step_and_reset_write_what_step_and_reset_write(make_hexapod):
         td = out
     with pytest.raises(ValueError, match=r"action must have shape \[3, 18\], got \[3, 17\]"):
         direct.direct_step(torch.zeros(3, 17))
+
+
+def test_repeated_starts_give_env_i_the_start_of_env_i_mod_k(make_hexapod):
+    from hexrl.envs.contract import has_repeated_starts
+
+    three = make_hexapod(controller="closed_loop", num_envs=3, seed=5)
+    assert has_repeated_starts(three)
+    seven = three.like(7, seed=5, starts=3)
+    mine = seven.reset()["observation"]
+    theirs = three.reset()["observation"]
+    assert torch.equal(mine, theirs[[0, 1, 2, 0, 1, 2, 0]])
+    assert not torch.equal(mine[0], mine[1])  # the noise is there: three different starts
+    seven.set_seed(5)  # and again from the seed: the same starts
+    assert torch.equal(seven.reset()["observation"], mine)
+    plain = three.like(7, seed=5)  # without starts: env i's own stream, as before
+    assert torch.equal(plain.reset()["observation"][:3], theirs)
+    assert not torch.equal(plain.reset()["observation"][3], theirs[0])
+    with pytest.raises(ValueError, match="starts must be >= 1, got 0"):
+        three.like(2, seed=5, starts=0)
