@@ -91,7 +91,11 @@ def compile_update(
         nn.utils.clip_grad_norm_(params, max_grad_norm, foreach=True)
         return logged
 
-    compiled = torch.compile(_own_code(gradients), fullgraph=True)
+    # Static shapes: Dynamo would make the minibatch dimension dynamic once it met a second
+    # size at this code's file and line (every PPO's copy shares them), so a PPO's kernels
+    # would depend on the PPOs its process trained before, and the entropy bonus's Monte Carlo
+    # draw (`randn` of that size) can't be traced with a symbolic size.
+    compiled = torch.compile(_own_code(gradients), fullgraph=True, dynamic=False)
 
     def update(batch: TensorDictBase) -> torch.Tensor:
         logged = compiled(batch)

@@ -118,6 +118,39 @@ def test_a_process_compiles_the_update_of_ppo_after_ppo(make_ppo):
 
 
 @pytest.mark.slow
+def test_ppo_after_ppo_of_other_minibatch_sizes_compiles_each_as_a_fresh_process_would(make_ppo):
+    # A study's worker trains PPO after PPO with the search's batch sizes. Dynamo's automatic
+    # dynamic shapes would mark the minibatch dimension dynamic at the second size (it keys
+    # what it saw by the code's file and line, which every PPO's copy shares), and the entropy
+    # bonus's Monte Carlo draw (`randn` of that size) can't be traced with a symbolic size: the
+    # closed-loop search's runs with an entropy bonus failed so. Each update is compiled for
+    # static shapes: the same graph as in a process of its own.
+    from torch._dynamo.utils import counters
+
+    runs = [(64, 4), (128, 4), (96, 4)]  # minibatches of 16, 32 and 24 frames
+    fresh = []
+    for frames, _ in runs:
+        torch._dynamo.reset()  # what a process of its own starts from
+        ppo = make_ppo(compile=True, entropy_coeff=0.01, frames_per_batch=frames)
+        torch.manual_seed(0)  # as the trainer seeds torch's global generator (sampling, shuffles)
+        ppo.set_seed(0)
+        fresh.append(ppo.step()["ppo/policy_loss"])
+    torch._dynamo.reset()
+    before = counters["stats"]["unique_graphs"]
+    after = []
+    for frames, minibatches in runs:
+        ppo = make_ppo(
+            compile=True, entropy_coeff=0.01, frames_per_batch=frames,
+            num_minibatches=minibatches,
+        )  # fmt: skip
+        torch.manual_seed(0)
+        ppo.set_seed(0)
+        after.append(ppo.step()["ppo/policy_loss"])
+    assert after == fresh  # bitwise what each PPO computes alone
+    assert counters["stats"]["unique_graphs"] - before == len(runs)
+
+
+@pytest.mark.slow
 def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
     batch = N * 40  # 40 steps of each env: the first episodes are cut at 84, 167 and 250
 
