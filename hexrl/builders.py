@@ -128,6 +128,9 @@ def build_hooks(config: RunConfig) -> list[hk.Hook]:
                     max_steps=episode_steps(config.env),
                 )
             )
+    r = config.reevaluation
+    if r.every is not None:
+        hooks.append(hk.Reevaluation(r.every, samples=r.samples, seed=r.seed))
     if config.log.tensorboard:
         hooks.append(hk.TensorBoard(image_every=config.log.image_every))
     if config.log.video_every is not None:

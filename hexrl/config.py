@@ -170,6 +170,24 @@ class EvaluationConfig:
 
 
 @dataclass
+class ReevaluationConfig:
+    """Re-evaluations of what the algorithm found (every elite of an archive, or the current
+    policy) from the same seeded starts of the env's reset noise, logged as `corrected/`
+    metrics (`hexrl.hooks.Reevaluation`); their frames are not charged to the budget."""
+
+    every: int | None = None
+    """Frames between re-evaluations; None: none."""
+    samples: int = 32
+    """Starts per policy; each elite's corrected fitness and descriptor are its medians."""
+    seed: int = 0
+    """The starts' seed: every re-evaluation, run and algorithm meets the same starts."""
+
+    def __post_init__(self) -> None:
+        at_least("every", self.every, 1)
+        at_least("samples", self.samples, 1, integer=True)
+
+
+@dataclass
 class EarlyStopConfig:
     """Ends the run early once any condition holds."""
 
@@ -213,6 +231,7 @@ class RunConfig:
     log: LogConfig = field(default_factory=LogConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    reevaluation: ReevaluationConfig = field(default_factory=ReevaluationConfig)
     early_stop: EarlyStopConfig = field(default_factory=EarlyStopConfig)
 
     def __post_init__(self) -> None:

@@ -33,9 +33,11 @@ from tqdm import tqdm  # not tqdm.auto: in Jupyter it wants ipywidgets, and warn
 
 from hexrl import portable
 from hexrl._checks import check_choice, check_positive_int
+from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.evaluation import evaluate_policy
+from hexrl.algorithms.sampling import Reevaluator, corrected_archive, corrected_metrics, median
 from hexrl.checkpoint import write_atomic
-from hexrl.envs.contract import is_task_env
+from hexrl.envs.contract import has_repeated_starts, is_task_env
 
 if TYPE_CHECKING:
     from torchrl.envs import EnvBase
@@ -376,6 +378,86 @@ class Evaluation(Hook):
         return {name: portable.mean(score), f"{name}_min": float(score.min())}
 
     def shutdown(self, trainer: Trainer) -> None:
+        if self.env is not None:
+            self.env.close(raise_if_closed=False)
+
+
+class Reevaluation(Hook):
+    """Every `every` frames (and at the end), runs what the algorithm has found from the same
+    `samples` seeded starts of the env's reset noise and logs `corrected/` metrics: what its
+    policies do, not what one noisy episode each made them look (Flageat & Cully's Uncertain
+    Quality-Diversity; QDax's `reevaluation_function`, whose default summary is the median).
+
+    With an archive (MAP-Elites): every elite runs from each start, and a corrected archive
+    (the same grid and QD offset) takes each elite at its median fitness and median
+    descriptor, the fitter staying where two land in one cell
+    (`hexrl.algorithms.sampling.corrected_archive`): `corrected/max_fitness`,
+    `corrected/mean_fitness`, `corrected/num_elites`, `corrected/coverage`,
+    `corrected/qd_score`, `corrected/qd_score_loss` (the percent of the logged archive's QD
+    score the correction takes away) and `corrected/fitness` (the corrected archive's best).
+    Otherwise the algorithm's `policy()` (PPO's mean action, random search's best) runs from
+    the same starts: `corrected/fitness`, their median, and `corrected/fitness_mean`.
+
+    Sample k always starts as env k of the training env's `like(samples, seed=seed)`, so every
+    call, run and algorithm meets the same starts. Its frames are not charged to the budget;
+    `corrected/frames` says how many one call simulated.
+
+    Args:
+        every: frames between reevaluations.
+        samples: starts per policy (the Uncertain QD papers use 512 for final archives).
+        seed: the starts' seed.
+        chunk: elites per batch of episodes (`chunk * samples` envs); default about 256
+            envs' worth.
+    """
+
+    def __init__(
+        self, every: int, *, samples: int = 32, seed: int = 0, chunk: int | None = None
+    ) -> None:
+        self.schedule = _Every("every", every)
+        check_positive_int("samples", samples)
+        if chunk is not None:
+            check_positive_int("chunk", chunk)
+        self.samples, self.seed = samples, seed
+        self.chunk = chunk or max(1, 256 // samples)
+        self.reevaluator = self.env = None
+
+    def setup(self, trainer: Trainer) -> None:
+        algorithm = trainer.algorithm
+        if not has_repeated_starts(algorithm.env):
+            raise ValueError(
+                f"Reevaluation needs a task env with repeated starts (hexrl.envs.contract), "
+                f"got {type(algorithm.env).__name__}"
+            )
+        if isinstance(getattr(algorithm, "archive", None), GridArchive):
+            self.reevaluator = Reevaluator(
+                algorithm.env, algorithm.mlp, self.samples, self.seed, self.chunk
+            )
+        else:
+            self.env = algorithm.env.like(self.samples, seed=self.seed)
+
+    def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
+        if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
+            return None
+        frames = trainer.algorithm.env.frames_per_episode * self.samples
+        if self.reevaluator is not None:
+            archive = trainer.algorithm.archive
+            if not archive.num_elites:
+                return None
+            fitness, descriptor = self.reevaluator(archive.params[archive.filled])
+            corrected = corrected_archive(archive, fitness, descriptor)
+            metrics = corrected_metrics(archive, corrected)
+            return {**metrics, "corrected/frames": float(frames * len(fitness))}
+        self.env.set_seed(self.seed)
+        fitness = evaluate_policy(self.env, trainer.algorithm.policy()).fitness  # [S]
+        return {
+            "corrected/fitness": float(median(fitness)),
+            "corrected/fitness_mean": portable.mean(fitness),
+            "corrected/frames": float(frames),
+        }
+
+    def shutdown(self, trainer: Trainer) -> None:
+        if self.reevaluator is not None:
+            self.reevaluator.close()
         if self.env is not None:
             self.env.close(raise_if_closed=False)
 

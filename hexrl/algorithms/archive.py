@@ -27,6 +27,13 @@ class GridArchive:
     to the lowest index; the others are not inserted. A non-finite fitness (NaN, ±inf) is
     rejected and counted in `num_rejected`, never inserted.
 
+    **Low spread** (`low_spread=True`: MAP-Elites Low-Spread, Mace et al. 2023, as QDax's
+    `MELSRepertoire` inserts): each candidate comes with the spread of its descriptors over
+    several episodes (`hexrl.algorithms.sampling.spread`), and replaces an elite only if its
+    fitness is strictly higher *and* its spread is no larger than the elite's; an empty cell
+    takes any. Among a batch's candidates for one cell that pass, the fittest competes as
+    above.
+
     Args:
         num_params: n, the length of a policy's parameter vector.
         bins: bins per dimension (4 or 5 in the paper: 4,096 or 15,625 cells for D = 6).
@@ -36,6 +43,7 @@ class GridArchive:
             metres, as pyribs' `qd_score_offset`).
         low, high: `[D]` bounds of the descriptor space (a task env's `descriptor_bounds`);
             default 0 and 1.
+        low_spread: insert by fitness and spread (above); `insert` then needs `spread`.
 
     Examples:
         >>> archive = GridArchive(num_params=3, bins=5)
@@ -57,6 +65,7 @@ class GridArchive:
         qd_offset: float = 0.0,
         low: torch.Tensor | None = None,
         high: torch.Tensor | None = None,
+        low_spread: bool = False,
     ) -> None:
         check_positive_int("num_params", num_params)
         check_positive_int("bins", bins)
@@ -91,6 +100,10 @@ class GridArchive:
         """`[C]` bool, the cell holds an elite."""
         self.num_rejected = 0
         """Candidates refused for a non-finite fitness, over the archive's life."""
+        self.low_spread = bool(low_spread)
+        self.spread = torch.full((c,), float("inf")) if self.low_spread else None
+        """`[C]` float32 the elites' descriptor spreads, inf in empty cells (`low_spread`);
+        else None."""
 
     def cell_of(self, descriptor: torch.Tensor) -> torch.Tensor:
         """`[P, D]` descriptors in [low, high] to `[P]` int64 cell indices (binning above)."""
@@ -121,7 +134,11 @@ class GridArchive:
             )
 
     def insert(
-        self, params: torch.Tensor, fitness: torch.Tensor, descriptor: torch.Tensor
+        self,
+        params: torch.Tensor,
+        fitness: torch.Tensor,
+        descriptor: torch.Tensor,
+        spread: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Offers candidates to the archive; each may become the elite of its cell.
 
@@ -130,20 +147,35 @@ class GridArchive:
             fitness: `[P]` distance walked along x, metres.
             descriptor: `[P, D]` descriptors in [low, high] (the robots': per-leg contact
                 fractions in [0, 1]).
+            spread: `[P]` the candidates' descriptor spreads; needed with `low_spread`,
+                refused without.
 
         Returns:
             `[P]` bool, True where the candidate became an elite.
 
         Raises:
             ValueError: a shape differs from `[P, n]`, `[P]`, `[P, D]`, or a descriptor lies
-                outside [low, high] (or is NaN).
+                outside [low, high] (or is NaN); `spread` missing with `low_spread`, or given
+                without it.
         """
         self._check(params, fitness, descriptor)
+        if (spread is None) == self.low_spread:
+            raise ValueError(
+                "spread must be given with low_spread=True and only then, got "
+                f"{'None' if spread is None else 'a tensor'} with low_spread={self.low_spread}"
+            )
         fitness = fitness.to(torch.float32)
         index = torch.arange(len(fitness))
         valid = torch.isfinite(fitness)
         self.num_rejected += int((~valid).sum())
         cells = self.cell_of(descriptor)
+        if spread is not None:
+            if tuple(spread.shape) != tuple(fitness.shape):
+                raise ValueError(
+                    f"spread must have shape {list(fitness.shape)}, got {list(spread.shape)}"
+                )
+            spread = spread.to(torch.float32)
+            valid = valid & (spread <= self.spread[cells])
         # The fittest valid candidate of each cell, then the lowest index among equals.
         best = torch.full((self.num_cells,), float("-inf"))
         best.scatter_reduce_(0, cells[valid], fitness[valid], "amax")
@@ -156,6 +188,8 @@ class GridArchive:
         self.descriptor[won] = descriptor[added].to(torch.float32)
         self.params[won] = params[added].to(torch.float32)
         self.filled[won] = True
+        if spread is not None:
+            self.spread[won] = spread[added]
         return added
 
     def sample(self, num: int, generator: torch.Generator) -> torch.Tensor:
@@ -228,6 +262,7 @@ class GridArchive:
             "params": self.params.clone(),
             "filled": self.filled.clone(),
             "num_rejected": self.num_rejected,
+            **({"spread": self.spread.clone()} if self.low_spread else {}),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -247,3 +282,9 @@ class GridArchive:
         self.params = state["params"].clone()
         self.filled = state["filled"].clone()
         self.num_rejected = state["num_rejected"]
+        if self.low_spread:
+            if "spread" not in state:
+                raise ValueError(
+                    "the state is of an archive without spreads; this one has low_spread=True"
+                )
+            self.spread = state["spread"].clone()

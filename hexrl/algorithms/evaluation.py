@@ -90,10 +90,16 @@ class CollectorOptions:
     noise) it is used instead."""
     collector_workers: int = 2
     """Worker processes of "MultiSyncCollector"; they divide the env's N."""
+    samples: int = 1
+    """Episodes per policy (Uncertain Quality-Diversity's sampling): each policy is evaluated
+    from `samples` starts of the env's reset noise, and its fitness and descriptor are the
+    medians of its samples (`hexrl.algorithms.sampling`); every sample's frames are charged.
+    1 (the paper's): one episode each."""
 
     def __post_init__(self) -> None:
         check_choice("collector", self.collector, COLLECTORS)
         at_least("collector_workers", self.collector_workers, 1, integer=True)
+        at_least("samples", self.samples, 1, integer=True)
         checks = getattr(super(), "__post_init__", None)
         if checks is not None:  # the next options in a config's bases (`NetOptions`)
             checks()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -13,6 +14,7 @@ from hexrl._checks import at_least, check_choice
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.base import NetOptions, PopulationAlgorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
+from hexrl.algorithms.sampling import evaluate_samples
 from hexrl.envs.contract import (
     action_dim,
     descriptor_bounds,
@@ -57,6 +59,15 @@ class MAPElitesConfig(CollectorOptions, NetOptions):
     """iso+line's deviation along the line."""
     param_range: float = 1.0
     """Genes in [0, 1] map to parameters in [-param_range, param_range]."""
+    low_spread: bool = False
+    """MAP-Elites Low-Spread (ME-LS, Mace et al. 2023): an offspring replaces an elite only if
+    it is fitter and its descriptors spread no more over its `samples` episodes
+    (`GridArchive`'s low spread); needs `samples` >= 2. hexrl's ME-LS summarises the samples
+    by their medians, as the rest of hexrl does; QDax's takes the mean fitness and the most
+    frequent cell."""
+    qd_offset: float = 0.0
+    """Subtracted from each elite's fitness in the QD score (pyribs' `qd_score_offset`): set
+    it below the lowest fitness an elite can have, so that every elite adds to the score."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -68,6 +79,13 @@ class MAPElitesConfig(CollectorOptions, NetOptions):
         for name in ("eta", "sigma", "sigma_iso", "sigma_line"):
             at_least(name, getattr(self, name), 0)
         at_least("param_range", self.param_range, 0, strict=True)
+        if self.low_spread and self.samples < 2:
+            raise ValueError(
+                f"low_spread compares the spread of several samples: it needs samples >= 2, "
+                f"got samples={self.samples}"
+            )
+        if not (isinstance(self.qd_offset, int | float) and math.isfinite(self.qd_offset)):
+            raise ValueError(f"qd_offset must be a finite number, got {self.qd_offset!r}")
 
 
 class MAPElites(PopulationAlgorithm):
@@ -75,8 +93,9 @@ class MAPElites(PopulationAlgorithm):
 
     The first step evaluates `initial_batches` batches of random genomes (the `qd` branch's
     2 x 200). Every later step is one generation: `batch_size` parents drawn uniformly from the
-    filled cells (with replacement), mutated, evaluated for one episode each, and offered to
-    the archive. Genes live in [0, 1] and map to parameters in [-param_range, param_range]
+    filled cells (with replacement), mutated, evaluated for one episode each (or `samples`
+    episodes, summarised by their medians: Uncertain QD's sampling; with `low_spread`, ME-LS),
+    and offered to the archive. Genes live in [0, 1] and map to parameters in [-param_range, param_range]
     (hexapod-facts §8.3); the archive stores the parameters, so an elite is a policy as is.
 
     It reads the env through the task contract (`hexrl.envs.contract`) only: the policy's
@@ -114,6 +133,8 @@ class MAPElites(PopulationAlgorithm):
             descriptor_dim=descriptor_dim(env),
             low=low,
             high=high,
+            qd_offset=c.qd_offset,
+            low_spread=c.low_spread,
         )
         self.fitness_name = env.fitness_key
         """Metric names use it: `train/best_<fitness_name>`."""
@@ -158,10 +179,13 @@ class MAPElites(PopulationAlgorithm):
         if self.archive.num_elites:  # past the random start: this step is a generation
             self.generation += 1
         params = self._to_params(self._offspring())  # [B, n]
-        fitness, descriptor, _ = self.evaluator(params)  # [B], [B, D]
+        samples = self.config.samples
+        (fitness, descriptor, _), spread = evaluate_samples(self.evaluator, params, samples)
         rejected = self.archive.num_rejected
-        added = self.archive.insert(params, fitness, descriptor)  # [B] bool
-        self.frames += len(params) * self.env.frames_per_episode
+        added = self.archive.insert(  # [B] bool
+            params, fitness, descriptor, spread if self.config.low_spread else None
+        )
+        self.frames += len(params) * samples * self.env.frames_per_episode
         name = self.fitness_name
         return {
             **self.archive.stats(),

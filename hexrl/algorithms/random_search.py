@@ -12,6 +12,7 @@ from hexrl import portable
 from hexrl._checks import at_least
 from hexrl.algorithms.base import NetOptions, PopulationAlgorithm
 from hexrl.algorithms.evaluation import CollectorOptions, Evaluator
+from hexrl.algorithms.sampling import evaluate_samples
 from hexrl.envs.contract import action_dim, observation_dim, require_task_env
 from hexrl.policies import MLP
 
@@ -39,8 +40,8 @@ class RandomSearch(PopulationAlgorithm):
 
     Each parameter is drawn from U(-param_range, param_range), the weight range MAP-Elites'
     genes map to (hexapod-facts §8.3), so the two explore the same space. A step evaluates one
-    generation of `population_size` policies for one episode each, charged the env's
-    `frames_per_episode` (the hexapod's 333) per policy.
+    generation of `population_size` policies for one episode each (or `samples`, summarised by
+    their medians), charged the env's `frames_per_episode` (the hexapod's 333) per episode.
 
     Args:
         env: the training env, a task env (`hexrl.envs.contract`); its controller fixes the
@@ -81,8 +82,9 @@ class RandomSearch(PopulationAlgorithm):
     def step(self) -> dict[str, float]:
         uniform = torch.rand(self.population_size, self.mlp.num_params, generator=self._generator)
         params = (2 * uniform - 1) * self.param_range  # [P, n]
-        fitness, descriptor, _ = self.evaluator(params)  # [P], [P, D]
-        self.frames += self.population_size * self.env.frames_per_episode
+        samples = self.config.samples
+        (fitness, descriptor, _), _ = evaluate_samples(self.evaluator, params, samples)
+        self.frames += self.population_size * samples * self.env.frames_per_episode
         best = int(fitness.argmax())  # the first on a tie
         if fitness[best] > self.best_fitness:
             self.best_fitness = float(fitness[best])
