@@ -95,8 +95,9 @@ class MAPElites(PopulationAlgorithm):
     2 x 200). Every later step is one generation: `batch_size` parents drawn uniformly from the
     filled cells (with replacement), mutated, evaluated for one episode each (or `samples`
     episodes, summarised by their medians: Uncertain QD's sampling; with `low_spread`, ME-LS),
-    and offered to the archive. Genes live in [0, 1] and map to parameters in [-param_range, param_range]
-    (hexapod-facts §8.3); the archive stores the parameters, so an elite is a policy as is.
+    and offered to the archive. Genes live in [0, 1] and map to parameters in
+    [-param_range, param_range] (hexapod-facts §8.3); the archive stores the parameters, so
+    an elite is a policy as is.
 
     It reads the env through the task contract (`hexrl.envs.contract`) only: the policy's
     sizes come from the env's specs, the archive's dimensions and bounds from its descriptor's

@@ -48,12 +48,13 @@ def format_plan(spec: StudySpec, *, cores: int | None = None) -> str:
     parallel = max(1, cores // budget.threads_per_run)
     counts = planned_frames(spec)
     speed = {name: measure_speed(spec, name, budget.threads_per_run) for name in spec.algorithms}
+    width = max(14, *(len(name) for name in spec.algorithms))
     lines = [
         f"study {spec.name!r}, budget {spec.budget!r} ({Path(spec.source).name}), "
         f"seed {spec.seed}, into {spec.resolved_dir()}",
         f"{parallel} runs at once ({cores} cores, {budget.threads_per_run} thread(s) per "
         "run); speeds: each base config's first steps, measured now",
-        f"{'phase':<8} {'algorithm':<14} {'runs':>6} {'frames':>17} {'frames/s':>9} "
+        f"{'phase':<8} {'algorithm':<{width}} {'runs':>6} {'frames':>17} {'frames/s':>9} "
         f"{'run-hours':>10}",
     ]
     total_runs = total_frames = 0
@@ -70,9 +71,14 @@ def format_plan(spec: StudySpec, *, cores: int | None = None) -> str:
                 run_hours + hours,
             )
             lines.append(
-                f"{phase:<8} {name:<14} {runs:>6,} {frames:>17,} {speed[name]:>9,.0f} "
+                f"{phase:<8} {name:<{width}} {runs:>6,} {frames:>17,} {speed[name]:>9,.0f} "
                 f"{hours:>10,.2f}"
             )
+    if budget.reevaluation is not None:
+        lines.append(
+            f"(not counted: each run's re-evaluation from {budget.reevaluation} starts, "
+            f"{budget.reevaluation} episodes per elite of an archive)"
+        )
     if budget.search is not None and budget.final.select == "best":
         lines.append(
             f"(final: the search's best {budget.final.top} config(s) per algorithm, "

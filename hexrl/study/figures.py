@@ -13,11 +13,13 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from hexrl.checkpoint import write_atomic
+from hexrl.study.stats import VIEWS
 
 COLOURS = {"map_elites": "tab:blue", "ppo": "tab:orange", "random_search": "tab:gray"}
 VIEW_TITLES = {
     "paper": "as the paper logs it (MAP-Elites: best found; PPO: training episodes)",
     "evaluated": "re-evaluated (best elite, PPO's mean action)",
+    "corrected": "corrected (every elite's median over the seeded starts; PPO's mean action)",
 }
 
 
@@ -29,7 +31,7 @@ def curves(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final
     """Median (line) and inter-quartile range (band) of each algorithm against frames, one
     panel per view (the paper's Fig. 1 left)."""
     algorithms = stats["phases"][phase]["algorithms"]
-    views = [v for v in ("paper", "evaluated") if any(v in a["views"] for a in algorithms.values())]
+    views = [v for v in VIEWS if any(v in a["views"] for a in algorithms.values())]
     fig = Figure(figsize=(6.0 * len(views), 4.2), layout="constrained")
     axes = fig.subplots(1, len(views), squeeze=False)[0]
     for ax, view in zip(axes, views, strict=True):

@@ -21,7 +21,7 @@ import numpy as np
 
 from hexrl._packaged import CONFIG_DIR, SUFFIXES, find_config
 from hexrl.config import ConfigError, RunConfig, load_config
-from hexrl.study.spec import SearchParam, StudySpec
+from hexrl.study.spec import Budget, SearchParam, StudySpec
 
 PHASES = ("search", "final")
 BASE = "base"
@@ -204,6 +204,7 @@ def _make_run(
     params = {k: v for k, v in params.items() if k not in fixed_keys}
     overrides = [
         *param_overrides(spec, algorithm, params),
+        *spec.overrides,
         *fixed,
         f"seed={seed}",
         f"evaluation.every={budget.log_every}",
@@ -216,6 +217,12 @@ def _make_run(
     reference = config_reference(Path(base), spec.resolved_dir())
     # The seed (seed_base + k, never negative) changes no check: the seed's replications share one.
     unseeded = tuple(o for o in overrides if not o.startswith("seed="))
+    runs = _probe(base, sha256, ()).algorithm.name  # before the overrides, which it may lack
+    if runs != spec.registered(algorithm):
+        raise ConfigError(
+            f"{spec.source}: algorithms.{algorithm}.config {base} runs algorithm "
+            f"{runs!r}, the entry's is {spec.registered(algorithm)!r}"
+        )
     probe = _probe(base, sha256, unseeded)
     if probe.env.controller != spec.controller:
         raise ConfigError(
@@ -242,6 +249,7 @@ def _make_run(
             f"({first:,} frames: one PPO batch or one generation of evaluations)"
         )
     total = whole_steps(frames, first, each)
+    overrides += _reevaluation(budget, total)
     run = Run(
         phase,
         algorithm,
@@ -315,3 +323,12 @@ def planned_frames(spec: StudySpec) -> dict[str, dict[str, int]]:
         out.setdefault("final", {})[algorithm] = len(final)
         out.setdefault("final_frames", {})[algorithm] = sum(r.total_frames for r in final)
     return out
+
+
+def _reevaluation(budget: Budget, total: int) -> list[str]:
+    """The Reevaluation hook's overrides where the budget re-evaluates: every
+    `reevaluation_every` frames, or once at the run's `total`."""
+    if budget.reevaluation is None:
+        return []
+    every = budget.reevaluation_every or total
+    return [f"reevaluation.every={every}", f"reevaluation.samples={budget.reevaluation}"]

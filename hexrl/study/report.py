@@ -163,6 +163,16 @@ def render(
             "distance, as its code logged it). `evaluated`: the evaluation hook's re-run "
             "of the current policy (the best elite, PPO's mean action) from the same "
             "starts every time.",
+            *(
+                [
+                    "`corrected`: the Reevaluation hook's median over "
+                    f"{budget.reevaluation} seeded starts, the same for every run and "
+                    "algorithm (MAP-Elites: every elite re-run and the corrected archive's "
+                    "best; PPO: its mean action; random search: its best).",
+                ]
+                if budget.reevaluation is not None
+                else []
+            ),
             "",
             "### Tests at equal frames",
             "",

@@ -20,7 +20,13 @@ from hexrl.checkpoint import write_atomic
 from hexrl.study.plan import BASE, Plan, Run, format_value
 from hexrl.study.spec import StudySpec
 
-ARCHIVE_METRICS = ("archive/num_elites", "archive/qd_score")
+ARCHIVE_METRICS = (
+    "archive/num_elites",
+    "archive/qd_score",
+    "corrected/num_elites",
+    "corrected/qd_score",
+    "corrected/qd_score_loss",
+)
 """Archive metrics copied into `results.csv` where a run logs them (`tracked_metrics`)."""
 COLUMNS = ("phase", "algorithm", "config_id", "overrides", "seed", "frames", "metric", "value")
 
@@ -106,8 +112,9 @@ def tracked_metrics(spec: StudySpec) -> set[str]:
         fitness, _ = spec.fitness(name)
         names |= {f"train/best_{fitness}", f"train/{fitness}_mean", f"eval/{fitness}"}
         names.add(entry.metrics.paper)
-        if entry.metrics.evaluated:
-            names.add(entry.metrics.evaluated)
+        for tag in (entry.metrics.evaluated, entry.metrics.corrected):
+            if tag:
+                names.add(tag)
     return names
 
 

@@ -91,6 +91,11 @@ class Metrics:
     """The evaluation hook's re-run of the current policy (PPO's mean action, the best
     elite from the evaluation's starts); "" (the default): `eval/<fitness>`; None: not
     logged."""
+    corrected: str | None = ""
+    """The Reevaluation hook's median over the budget's `reevaluation` seeded starts (every
+    elite re-run, the corrected archive's best; PPO's mean action; random search's best):
+    "" (the default): `corrected/fitness` where the chosen budget re-evaluates, else None
+    (not logged)."""
 
 
 @dataclass
@@ -99,6 +104,9 @@ class AlgorithmEntry:
 
     config: str = ""
     """Its base run config, relative to the spec file (e.g. `../map_elites/open_loop.yaml`)."""
+    algorithm: str = ""
+    """The registered algorithm; "" (the default): the entry's key. Another key with the same
+    algorithm enters a variant, e.g. `map_elites_sampling: {algorithm: map_elites, ...}`."""
     label: str = ""
     """Its name in figures and the report; default the algorithm's name."""
     metrics: Metrics = field(default_factory=Metrics)
@@ -149,6 +157,14 @@ class Budget:
     """Frames between each run's checkpoints (a restarted study resumes from them)."""
     threads_per_run: int = 1
     """Physics threads of each run; runs at once x threads = the cores Ray was given."""
+    reevaluation: int | None = None
+    """Starts per policy of each run's Reevaluation hook (`reevaluation.samples`): the
+    `corrected` view, every run and algorithm from the same seeded starts; None (the
+    default): no re-evaluation. Its frames are not charged to the runs."""
+    reevaluation_every: int | None = None
+    """Frames between re-evaluations (a multiple of `log_every` puts them on the statistics'
+    grid); None (the default): once, at each run's end (re-running every elite of an archive
+    costs about as many frames as its elites times `reevaluation`)."""
     overrides: dict[str, list[str]] = field(default_factory=dict)
     """Per algorithm, `key=value` overrides applied after sampling (e.g. smaller
     populations for a smoke test); they win over the search space."""
@@ -171,7 +187,8 @@ class Claim:
     b: str = "ppo"
     """The algorithm it is compared with (unused by kinds that read `a` alone)."""
     metric: str = "paper"
-    """Which of the algorithms' `metrics` the claim reads: "paper" or "evaluated"."""
+    """Which of the algorithms' `metrics` the claim reads: "paper", "evaluated" or
+    "corrected"."""
     paper_frames: int = 0
     """The frames the paper's numbers are at."""
     paper_a: float | None = None
@@ -207,11 +224,16 @@ class StudySpec:
     study_dir: str | None = None
     """Where the study writes; None: `studies/<name>-<budget>`."""
     algorithms: dict[str, AlgorithmEntry] = field(default_factory=dict)
-    """The algorithms compared, by registered name (`map_elites`, `ppo`, ...)."""
+    """The algorithms compared, by registered name (`map_elites`, `ppo`, ...), or by a name
+    of the spec's own for a variant (its entry's `algorithm` names the registered one)."""
     claims: list[Claim] = field(default_factory=list)
     """The paper's claims the report tests; a continued study takes the spec's latest."""
     budgets: dict[str, Budget] = field(default_factory=dict)
     """Presets of the phases, by name (`smoke`, `laptop`, `paper`)."""
+    overrides: list[str] = field(default_factory=list)
+    """`key=value` run-config overrides for every run of every algorithm, before the
+    budget's own (e.g. `["env.reset_noise_scale=0"]`: the paper's text's deterministic
+    environment)."""
     source: str = ""
     """The spec file (set by `load_spec`)."""
 
@@ -230,6 +252,10 @@ class StudySpec:
         """The fitness key and unit of an algorithm's base config's env (the task contract's
         `fitness_key` and `fitness_unit`; a Gymnasium env's "return" and "")."""
         return _fitness(str(self.base_config(algorithm)))
+
+    def registered(self, algorithm: str) -> str:
+        """The registered algorithm an entry runs (its `algorithm`, else its key)."""
+        return self.algorithms[algorithm].algorithm or algorithm
 
     def label(self, algorithm: str) -> str:
         return self.algorithms[algorithm].label or algorithm
@@ -251,9 +277,12 @@ def _default_metrics(spec: StudySpec) -> None:
     for name, entry in spec.algorithms.items():
         fitness, _ = spec.fitness(name)
         if not entry.metrics.paper:
-            entry.metrics.paper = get_algorithm(name).headline_metric(fitness)
+            entry.metrics.paper = get_algorithm(spec.registered(name)).headline_metric(fitness)
         if entry.metrics.evaluated == "":
             entry.metrics.evaluated = f"eval/{fitness}"
+        if entry.metrics.corrected == "":
+            reevaluates = spec.budget in spec.budgets and spec.chosen.reevaluation is not None
+            entry.metrics.corrected = "corrected/fitness" if reevaluates else None
 
 
 def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
@@ -304,7 +333,10 @@ def _check(spec: StudySpec) -> None:
         # The base config's plugins may register the algorithm this key names.
         plugins = (yaml.safe_load(base.read_text()) or {}).get("plugins") or []
         import_plugins(plugins if isinstance(plugins, list) else [])
-        check_choice("algorithms key", name, available_algorithms())
+        if entry.algorithm:
+            check_choice(f"algorithms.{name}.algorithm", entry.algorithm, available_algorithms())
+        else:
+            check_choice("algorithms key", name, available_algorithms())
         for key, param in entry.search.items():
             param.check(f"algorithms.{name}.search.{key}")
     check_choice("budget", spec.budget, spec.budgets)
@@ -317,7 +349,7 @@ def _check(spec: StudySpec) -> None:
         check_choice(f"{where}.kind", claim.kind, CLAIMS)
         for side in ("a", "b") if CLAIMS[claim.kind].pair else ("a",):
             check_choice(f"{where}.{side}", getattr(claim, side), spec.algorithms)
-        check_choice(f"{where}.metric", claim.metric, ["paper", "evaluated"])
+        check_choice(f"{where}.metric", claim.metric, ["paper", "evaluated", "corrected"])
         for key in CLAIMS[claim.kind].needs:
             if getattr(claim, key) is None:
                 raise ValueError(f"{where}: kind {claim.kind!r} needs {key}")
@@ -334,6 +366,10 @@ def _check_budget(spec: StudySpec, where: str, budget: Budget) -> None:
             raise ValueError(f"{where}.{key} must be >= 1, got {getattr(budget, key)}")
     for name in budget.overrides:
         check_choice(f"{where}.overrides key", name, spec.algorithms)
+    for key in ("reevaluation", "reevaluation_every"):
+        value = getattr(budget, key)
+        if value is not None and value < 1:
+            raise ValueError(f"{where}.{key} must be >= 1 or null, got {value}")
     if budget.search is not None:
         s = budget.search
         for key in ("configs", "replications"):

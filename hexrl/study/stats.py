@@ -28,7 +28,7 @@ from scipy import stats as st
 from hexrl.study.results import RunRecord
 from hexrl.study.spec import StudySpec
 
-VIEWS = ("paper", "evaluated")
+VIEWS = ("paper", "evaluated", "corrected")
 BOOTSTRAP_RESAMPLES = 9999
 PROFILE_POINTS = 41
 """Distances at which a performance profile is evaluated, evenly over the runs' range."""
@@ -265,7 +265,7 @@ def _series(grid: list[int], values: list[list[float]]) -> dict[str, list]:
 
 def _metric(spec: StudySpec, algorithm: str, view: str) -> str | None:
     metrics = spec.algorithms[algorithm].metrics
-    return metrics.paper if view == "paper" else metrics.evaluated
+    return {"paper": metrics.paper, "evaluated": metrics.evaluated}.get(view, metrics.corrected)
 
 
 def _by_seed(records: list[RunRecord]) -> list[RunRecord]:

@@ -96,3 +96,31 @@ def test_int_uniform_and_zero_probability():
     assert {sample(param, rng) for _ in range(200)} == {20, 30, 40}
     param = SearchParam(kind="uniform", low=1, high=2, zero_probability=1.0)
     assert sample(param, rng) == 0.0
+
+
+@pytest.mark.parametrize("budget", ["smoke", "laptop"])
+def test_the_uncertain_qd_study_re_evaluates_every_run_at_its_end(budget):
+    spec = load_spec(SPECS / "closed_loop_uqd.yaml", [f"budget={budget}"])
+    assert spec.registered("map_elites_sampling") == "map_elites"
+    assert {e.metrics.corrected for e in spec.algorithms.values()} == {"corrected/fitness"}
+    plan = plan_final(spec, plan_search(spec), {n: [BASE] for n in spec.algorithms})
+    samples = spec.chosen.reevaluation
+    for run in plan.runs:
+        assert f"reevaluation.every={run.total_frames}" in run.overrides  # once, at the end
+        assert f"reevaluation.samples={samples}" in run.overrides
+    sampling = [r for r in plan.runs if r.algorithm == "map_elites_sampling"]
+    assert all(any(o.startswith("algorithm.samples=") for o in r.overrides) for r in sampling)
+    frames = {r.algorithm: r.total_frames for r in plan.runs}
+    assert frames["map_elites"] == frames["map_elites_sampling"]  # equal training frames
+
+
+def test_spec_overrides_reach_every_run_and_no_reevaluation_leaves_no_corrected_view():
+    spec = load_spec(
+        SPECS / "closed_loop_uqd.yaml", ["budget=smoke", "overrides=[env.reset_noise_scale=0]"]
+    )
+    plan = plan_final(spec, plan_search(spec), {n: [BASE] for n in spec.algorithms})
+    assert all("env.reset_noise_scale=0" in r.overrides for r in plan.runs)
+    plain = load_spec(SPECS / "closed_loop.yaml", ["budget=laptop"])
+    assert {e.metrics.corrected for e in plain.algorithms.values()} == {None}
+    plan = plan_final(plain, plan_search(plain), {n: [BASE] for n in plain.algorithms})
+    assert not any(o.startswith("reevaluation.") for r in plan.runs for o in r.overrides)

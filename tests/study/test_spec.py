@@ -244,4 +244,31 @@ def test_metrics_a_spec_leaves_out_come_from_the_env_and_the_algorithm(tmp_path)
     assert tracked_metrics(spec) == {
         "train/best_distance", "train/distance_mean", "eval/distance",
         "archive/num_elites", "archive/qd_score",
+        "corrected/num_elites", "corrected/qd_score", "corrected/qd_score_loss",
     }  # fmt: skip
+
+
+def test_a_variant_names_its_registered_algorithm_and_its_config_must_run_it(tmp_path):
+    spec = SPECS / "closed_loop_uqd.yaml"
+    text = spec.read_text().replace("config: ../", f"config: {SPECS.parent}/")
+    path = tmp_path / "spec.yaml"
+    path.write_text(text.replace("algorithm: map_elites\n", "algorithm: map_elite\n"))
+    with pytest.raises(ConfigError, match=r"algorithms.map_elites_sampling.algorithm must be"):
+        load_spec(path)
+    path.write_text(text.replace("    algorithm: map_elites\n", ""))
+    with pytest.raises(ConfigError, match=r"algorithms key must be one of"):
+        load_spec(path)
+    path.write_text(text.replace("    reevaluation: 2\n", "    reevaluation: 0\n"))
+    with pytest.raises(ConfigError, match=r"budgets.smoke.reevaluation must be >= 1 or null"):
+        load_spec(path)
+    path.write_text(
+        text.replace("  map_elites_sampling:\n    algorithm: map_elites\n    config: "
+                     f"{SPECS.parent}/map_elites/closed_loop.yaml",
+                     "  map_elites_sampling:\n    algorithm: map_elites\n    config: "
+                     f"{SPECS.parent}/random_search/closed_loop.yaml")
+    )  # fmt: skip
+    from hexrl.study.plan import BASE, plan_final, plan_search
+
+    wrong = load_spec(path)
+    with pytest.raises(ConfigError, match=r"runs algorithm 'random_search', the entry's is"):
+        plan_final(wrong, plan_search(wrong), {n: [BASE] for n in wrong.algorithms})
