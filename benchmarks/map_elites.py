@@ -17,6 +17,7 @@
     (`pip install ribs`, a benchmark-only extra: `pip install -e ".[bench]"`).
 
     python benchmarks/map_elites.py [--rounds 5] [--controllers open_loop closed_loop]
+        [--samples N]   (N episodes per offspring; the rates count episodes)
 """
 
 from __future__ import annotations
@@ -33,14 +34,15 @@ from hexrl.algorithms.evaluation import COLLECTORS, Evaluator
 from hexrl.envs import HexapodEnv
 
 
-def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
+def evaluations(controller: str, rounds: int, samples: int = 1) -> dict[str, list[float]]:
     env = HexapodEnv(controller=controller, num_envs=200, seed=0)
-    replay = HexapodEnv(controller=controller, num_envs=200, seed=0)
+    replay = HexapodEnv(controller=controller, num_envs=200 * samples, seed=0)
     hidden = [4, 4] if controller == "open_loop" else [4, 5]
     rate = 0.0891977 if controller == "open_loop" else 0.188637
-    me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0)
+    me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0, samples=samples)
     me.step(), me.step()  # the random start and a first generation, untimed
-    zeros = torch.zeros(200, 18, dtype=torch.float64)
+    zeros = torch.zeros(200 * samples, 18, dtype=torch.float64)
+    episodes = 200 * samples
     rates = {"a": [], "m": [], "o": []}
     physics = env.backend.run_episodes
     inside = [0.0]
@@ -64,16 +66,16 @@ def evaluations(controller: str, rounds: int) -> dict[str, list[float]]:
         state = me.state_dict()
         params = me._to_params(me._offspring())  # what the next step() will evaluate
         me.load_state_dict(state)
-        targets = recorded_targets(replay, me.mlp, params)
+        targets = recorded_targets(replay, me.mlp, params.repeat_interleave(samples, 0))
         start = time.perf_counter()
         physics(targets, zeros, zeros)
         raw = time.perf_counter() - start
-        rates["a"].append(200 / raw)
+        rates["a"].append(episodes / raw)
         inside[0] = 0.0
         start = time.perf_counter()
         me.step()
         step = time.perf_counter() - start
-        rates["m"].append(200 / step)
+        rates["m"].append(episodes / step)
         rates["o"].append((step - inside[0]) / raw)
         for name, evaluator in evaluators.items():
             start = time.perf_counter()
@@ -121,6 +123,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument(
+        "--samples", type=int, default=1, help="MAP-Elites' samples per offspring (default 1)"
+    )
+    parser.add_argument(
         "--controllers",
         nargs="+",
         default=["open_loop", "closed_loop"],
@@ -132,7 +137,7 @@ def main() -> None:
     print(f"(1) evaluations/s, one generation of 200 per round, median of {args.rounds} rounds")
     print(f"{'controller':<12}{'a raw':>9}{'m step':>9}{'m/a':>7}{'o/a':>7}   per-round m/a")
     for controller in args.controllers:
-        r = evaluations(controller, args.rounds)
+        r = evaluations(controller, args.rounds, args.samples)
         ratio = [m / a for m, a in zip(r["m"], r["a"], strict=True)]
         # Closed loop the step steps the physics rather than calling run_episodes: no o/a.
         outside = f"{statistics.median(r['o']):>7.3f}" if controller == "open_loop" else "      -"

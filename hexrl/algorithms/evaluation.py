@@ -6,10 +6,13 @@ fastest path the env offers:
 - the env's fast path, where every episode sees the same observations (`fixed_observations`:
   an open-loop controller without reset noise): the actions are computed up front and the
   episodes run in one physics call (`run_fixed`);
-- otherwise a TorchRL `Collector` over the env's N slots with a `PopulationPolicy` (slot i acts
-  with row i), N policies per collected batch of N x T frames; a last, partial batch is padded
-  with copies of its final policy, whose results are dropped. `MultiSyncCollector` splits the
-  slots over worker processes instead, and `rollout` steps them with `env.rollout`.
+- otherwise a collector over the env's N slots with a `PopulationPolicy` (slot i acts with
+  row i), N policies per collected batch of N x T frames; a last, partial batch is padded
+  with copies of its final policy, whose results are dropped. "auto" (the default) takes
+  `EpisodeCollector`, a loop over the env's direct step, where the env offers one on the
+  CPU, and TorchRL's `Collector` elsewhere; the two give bitwise the same episodes.
+  `MultiSyncCollector` splits the slots over worker processes instead, and `rollout` steps
+  them with `env.rollout`.
 """
 
 from __future__ import annotations
@@ -29,7 +32,8 @@ from torchrl.envs import EnvBase, Transform
 
 from hexrl._checks import at_least, check_choice
 from hexrl.algorithms._collector_state import collector_state, load_collector_state
-from hexrl.envs.contract import is_task_env, require_task_env, worker_settings
+from hexrl.algorithms._episode_collector import EpisodeCollector
+from hexrl.envs.contract import has_direct_step, is_task_env, require_task_env, worker_settings
 from hexrl.policies import MLP, PopulationPolicy
 
 
@@ -73,9 +77,11 @@ class Evaluation(NamedTuple):
     diverged: torch.Tensor
 
 
-COLLECTORS = ("Collector", "MultiSyncCollector", "rollout")
-"""How `Evaluator` steps populations the fast path cannot run: TorchRL's `Collector` in this
-process, TorchRL's `MultiSyncCollector` over worker processes, or the env's `rollout`."""
+COLLECTORS = ("auto", "task", "Collector", "MultiSyncCollector", "rollout")
+"""How `Evaluator` steps populations the fast path cannot run: "task" (`EpisodeCollector`, a
+loop over the env's direct step), TorchRL's `Collector` in this process, TorchRL's
+`MultiSyncCollector` over worker processes, the env's `rollout`, or "auto": "task" where the
+env offers the direct step on the CPU, else "Collector"."""
 
 
 @dataclass
@@ -83,11 +89,13 @@ class CollectorOptions:
     """How an evolutionary algorithm's populations are collected (the fields of its config
     that `Evaluator` takes)."""
 
-    collector: str = "Collector"
-    """"Collector" (TorchRL's, in this process; the default), "MultiSyncCollector" (TorchRL's,
-    the env's N slots split over `collector_workers` processes) or "rollout" (`env.rollout`,
-    the path before collectors). Where the env has a fast path (the open loop without reset
-    noise) it is used instead."""
+    collector: str = "auto"
+    """"auto" (the default): "task" where the env offers the task contract's direct step on
+    the CPU (hexrl's robots), else "Collector"; "task" (`EpisodeCollector`: a loop over the
+    env's direct step, the same episodes as "Collector" in less time), "Collector" (TorchRL's,
+    in this process), "MultiSyncCollector" (TorchRL's, the env's N slots split over
+    `collector_workers` processes) or "rollout" (`env.rollout`, the path before collectors).
+    Where the env has a fast path (the open loop without reset noise) it is used instead."""
     collector_workers: int = 2
     """Worker processes of "MultiSyncCollector"; they divide the env's N."""
     samples: int = 1
@@ -154,13 +162,21 @@ class Evaluator:
         env: EnvBase,
         mlp: MLP,
         *,
-        collector: str = "Collector",
+        collector: str = "auto",
         workers: int = 2,
         seed: int = 0,
     ) -> None:
         self.env = require_task_env(env, "Evaluator")
         n = env.batch_size[0]
         CollectorOptions(collector, workers).check_num_envs(n)  # checks them
+        on_cpu = env.device is None or env.device.type == "cpu"
+        if collector == "auto":
+            collector = "task" if has_direct_step(env) and on_cpu else "Collector"
+        if collector == "task" and not (has_direct_step(env) and on_cpu):
+            raise ValueError(
+                f"collector 'task' steps the task contract's direct step on the CPU; "
+                f"{type(env).__name__} on {env.device} offers none: use 'Collector'"
+            )
         if collector == "MultiSyncCollector":
             if env.device is not None and env.device.type != "cpu":
                 raise ValueError(
@@ -206,6 +222,10 @@ class Evaluator:
                 return _episode_results(self.env, data["next"], len(params))
             if self._collector is None:
                 self._make_collector()
+            if self.collector_name == "task":
+                fitness, descriptor, diverged = next(self._batches)
+                p = len(params)
+                return Evaluation(fitness[:p], descriptor[:p], diverged[:p])
             if self.collector_name == "MultiSyncCollector":
                 self._collector.update_policy_weights_()
                 self._collector.set_seed(self._seed + self._batch * self.workers)
@@ -226,6 +246,10 @@ class Evaluator:
         from torchrl.collectors import Collector, MultiSyncCollector  # on use: a second
 
         env, n = self.env, self.env.batch_size[0]
+        if self.collector_name == "task":
+            self._collector = EpisodeCollector(env, self.population)
+            self._batches = iter(self._collector)
+            return
         kwargs = {
             "frames_per_batch": n * env.episode_steps,
             "total_frames": -1,
@@ -256,7 +280,11 @@ class Evaluator:
         batch count ("MultiSyncCollector")."""
         if self.collector_name == "MultiSyncCollector":
             return {"seed": self._seed, "batch": self._batch}
-        return None if self._collector is None else collector_state(self._collector)
+        if self._collector is None:
+            return None
+        if self.collector_name == "task":
+            return self._collector.state_dict()
+        return collector_state(self._collector)
 
     def load_state_dict(self, state: dict | None, env_state: dict) -> None:
         """Restores `state_dict()`'s result, and then the env's state (building the collector
@@ -270,7 +298,16 @@ class Evaluator:
             return
         self._make_collector()
         self.env.set_state(env_state)
-        load_collector_state(self._collector, state)
+        if self.collector_name == "task":
+            self._collector.load_state_dict(state)
+        elif state.get("by") == "EpisodeCollector":
+            # Its state holds the observations alone; TorchRL's carrier wants more.
+            raise ValueError(
+                "the state was collected by EpisodeCollector (collector: task or auto); load "
+                "it with collector: auto"
+            )
+        else:
+            load_collector_state(self._collector, state)
 
     def close(self) -> None:
         """Shuts the collector (and its worker processes) down; the env stays open."""

@@ -97,6 +97,7 @@ class DirectStep(NamedTuple):
         terminated: `[N]` bool, the episode ended early (e.g. the physics diverged).
         truncated: `[N]` bool, the episode reached `episode_steps`.
         fitness: `[N]` float32, what `step` reports under `fitness_key`.
+        descriptor: `[N, D]` float32, what `step` reports under `descriptor_key`.
     """
 
     observation: torch.Tensor
@@ -104,6 +105,7 @@ class DirectStep(NamedTuple):
     terminated: torch.Tensor
     truncated: torch.Tensor
     fitness: torch.Tensor
+    descriptor: torch.Tensor
 
 
 def has_direct_step(env: object) -> bool:

@@ -238,9 +238,11 @@ class LocomotionEnv(EnvBase):
         """The task contract's direct step: `step` on `[N, J]` actions (checked as `step`
         checks them), returning its entries without the TensorDict around them."""
         t = self._step_task(action)
+        task = self.task
         return DirectStep(
-            self.task.observation(), t.reward, t.diverged, t.truncated, self.task.distance()
-        )
+            task.observation(), t.reward, t.diverged, t.truncated, task.distance(),
+            task.descriptor(),
+        )  # fmt: skip
 
     def _set_seed(self, seed: int | None) -> None:
         self.task.seed(seed)

@@ -190,7 +190,8 @@ def test_worker_processes_collect_the_same_episodes_and_resume_from_their_seed()
 
 def test_bad_collector_settings_name_them():
     env = HexapodEnv(controller="closed_loop", num_envs=3, num_threads=1)
-    with pytest.raises(ValueError, match=r"collector must be one of \['Collector', 'Multi"):
+    choices = r"\['auto', 'task', 'Collector', 'Multi"
+    with pytest.raises(ValueError, match=rf"collector must be one of {choices}"):
         Evaluator(env, MLP(18, 18, [2]), collector="collector")
     with pytest.raises(ValueError, match=r"collector_workers \(2\) must divide the env's N \(3\)"):
         Evaluator(env, MLP(18, 18, [2]), collector="MultiSyncCollector", workers=2)
@@ -245,3 +246,56 @@ def test_worker_copies_share_the_envs_cores_as_the_env_says():
             self.settings = {"num_envs": 8, "seed": 3, "speed": 2}
 
     assert worker_settings(Plain(), 4, 2) == {"num_envs": 4, "seed": None, "speed": 2}
+
+
+class EndsEarly(HexapodEnv):
+    """The closed-loop hexapod whose slot 0 reports a divergence at the 100th step of each of
+    its episodes, so that its episodes end early and restart mid-batch."""
+
+    def _step_task(self, action):
+        t = super()._step_task(action)
+        flag = t.diverged.clone()
+        flag[0] |= self.task.steps[0] == 100
+        return t._replace(diverged=flag)
+
+
+@pytest.mark.parametrize("kind", [HexapodEnv, EndsEarly])
+def test_the_task_loop_gives_the_collectors_episodes_and_resumes_from_either(kind):
+    mlp = MLP(18, 18, [3])
+    batches = [_params(mlp, 5, seed=k) for k in range(3)]  # 2 batches of 3 each, padded
+    results, states = {}, {}
+    for collector in ("Collector", "task"):
+        env = kind(controller="closed_loop", num_envs=3, num_threads=1, seed=5)
+        evaluator = Evaluator(env, mlp, collector=collector)
+        results[collector] = [evaluator(batches[0])]
+        states[collector] = (env.get_state(), evaluator.state_dict())
+        results[collector] += [evaluator(p) for p in batches[1:]]
+    for a, b in zip(results["Collector"], results["task"], strict=True):
+        assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+    if kind is EndsEarly:
+        # Rows 0 and 3 ran in slot 0, whose episodes end at their 100th step.
+        flags = [True, False, False, True, False]
+        assert all(r.diverged.tolist() == flags for r in results["task"])
+    # Each resumes from the other's state (the task loop from TorchRL's carrier too).
+    for saved, loader in (("Collector", "task"), ("task", "task")):
+        env = kind(controller="closed_loop", num_envs=3, num_threads=1, seed=99)
+        evaluator = Evaluator(env, mlp, collector=loader)
+        env_state, state = states[saved]
+        env.set_state(env_state)
+        evaluator.load_state_dict(state, env_state)
+        again = [evaluator(p) for p in batches[1:]]
+        for a, b in zip(again, results["Collector"][1:], strict=True):
+            assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+    env = kind(controller="closed_loop", num_envs=3, num_threads=1)
+    with pytest.raises(ValueError, match="collected by EpisodeCollector"):
+        torchrl = Evaluator(env, mlp, collector="Collector")
+        torchrl.load_state_dict(states["task"][1], env.get_state())
+
+
+def test_auto_takes_the_task_loop_where_the_env_has_a_direct_step():
+    mlp = MLP(1, 1, [1])
+    assert Evaluator(Uneven(3), mlp).collector_name == "Collector"
+    env = HexapodEnv(controller="closed_loop", num_envs=2, num_threads=1)
+    assert Evaluator(env, MLP(18, 18, [2])).collector_name == "task"
+    with pytest.raises(ValueError, match="collector 'task' steps the task contract's direct"):
+        Evaluator(Uneven(3), mlp, collector="task")

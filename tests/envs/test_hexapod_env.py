@@ -278,6 +278,7 @@ def test_direct_step_and_reset_write_what_step_and_reset_write(make_hexapod):
         assert torch.equal(got.terminated, out["terminated"][:, 0])
         assert torch.equal(got.truncated, out["truncated"][:, 0])
         assert torch.equal(got.fitness, out[stepped.fitness_key][:, 0])
+        assert torch.equal(got.descriptor, out[stepped.descriptor_key])
         td = out
     with pytest.raises(ValueError, match=r"action must have shape \[3, 18\], got \[3, 17\]"):
         direct.direct_step(torch.zeros(3, 17))

@@ -1,0 +1,84 @@
+"""`EpisodeCollector`: a population's episodes from a task env's direct step, one per slot and
+batch, in one loop.
+
+Written by hand for the reason `TaskCollector` is: through TorchRL's `Collector` a
+closed-loop generation of 200 hexapods ran at about 0.72 of the raw physics on one process,
+most of the rest per-step TensorDict work around the env and the policy. The loop here calls
+the env's direct step (the task contract's `direct_step` and `direct_reset`) and the
+population's forward pass, and keeps each slot's first episode of the batch, as `Evaluator`
+reads TorchRL's `Collector`: every slot starts the batch at a reset, a slot whose episode ends
+early (a divergence) restarts at once and its later steps are not read, and every slot resets
+once at the end of the batch (`Collector`'s automatic reset of the slots that ended at the last
+step; `Evaluator`'s reset of those that restarted). Each slot thus draws its reset noise as
+it does through `Collector`, and the episodes are bitwise those
+(`tests/algorithms/test_evaluation.py`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from hexrl.algorithms._collector_state import is_torchrl_state
+from hexrl.envs.contract import TaskEnv
+from hexrl.policies import PopulationPolicy
+
+
+class EpisodeCollector:
+    """Yields `(fitness [N], descriptor [N, D], diverged [N])` of one episode per slot of
+    `env`, slot i acting with row i of `population`; resets every slot when built, as TorchRL's
+    `Collector` does.
+
+    Args:
+        env: a task env with the contract's direct step (`has_direct_step`), batch `[N]`.
+        population: its N slots' policies (`set_population` between batches).
+    """
+
+    def __init__(self, env: TaskEnv, population: PopulationPolicy) -> None:
+        self.env, self.population = env, population
+        self._observation = env.direct_reset(None)
+
+    def __iter__(self) -> EpisodeCollector:
+        return self
+
+    def __next__(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        env, last = self.env, self.env.episode_steps - 1
+        obs, ended = self._observation, None
+        with torch.no_grad():
+            for t in range(last + 1):
+                step = env.direct_step(self.population(obs))
+                done = step.terminated | step.truncated
+                if ended is None:
+                    ended = torch.zeros_like(done)
+                    fitness, descriptor = step.fitness.clone(), step.descriptor.clone()
+                    diverged = step.terminated.clone()
+                # A slot's episode is its first in the batch: read at its first end, or at
+                # the batch's last step where it never ended.
+                take = ~ended if t == last else done & ~ended
+                if t > 0 and take.any():
+                    fitness = torch.where(take, step.fitness, fitness)
+                    descriptor = torch.where(take[:, None], step.descriptor, descriptor)
+                    diverged = torch.where(take, step.terminated, diverged)
+                ended |= done
+                obs = step.observation
+                if t < last and done.any():
+                    obs = torch.where(done[:, None], env.direct_reset(done), obs)
+        self._observation = env.direct_reset(None)
+        return fitness, descriptor, diverged
+
+    def state_dict(self) -> dict[str, Any]:
+        """The observations the next batch starts from (the env's own state is the env's)."""
+        return {"by": "EpisodeCollector", "observation": self._observation.clone()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restores `state_dict()`'s result, or a TorchRL `Collector`'s (whose carrier holds
+        the same observations)."""
+        if is_torchrl_state(state):
+            self._observation = state["carrier"]["observation"].clone()
+        else:
+            self._observation = state["observation"].clone()
+
+    def shutdown(self, close_env: bool = False) -> None:
+        if close_env:
+            self.env.close()
