@@ -39,7 +39,8 @@ def evaluations(controller: str, rounds: int, samples: int = 1) -> dict[str, lis
     replay = HexapodEnv(controller=controller, num_envs=200 * samples, seed=0)
     hidden = [4, 4] if controller == "open_loop" else [4, 5]
     rate = 0.0891977 if controller == "open_loop" else 0.188637
-    me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0, samples=samples)
+    sampling = {"samples": samples} if samples > 1 else {}  # (so it runs on older hexrl too)
+    me = MAPElites(env, hidden=hidden, batch_size=200, mutation_rate=rate, seed=0, **sampling)
     me.step(), me.step()  # the random start and a first generation, untimed
     zeros = torch.zeros(200 * samples, 18, dtype=torch.float64)
     episodes = 200 * samples
