@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -400,7 +401,8 @@ class Reevaluation(Hook):
 
     Sample k always starts as env k of the training env's `like(samples, seed=seed)`, so every
     call, run and algorithm meets the same starts. Its frames are not charged to the budget;
-    `corrected/frames` says how many one call simulated.
+    `corrected/frames` says how many one call simulated, `time/reevaluation_seconds` how long
+    it took.
 
     Args:
         every: frames between reevaluations.
@@ -438,6 +440,7 @@ class Reevaluation(Hook):
     def post_steps(self, trainer: Trainer) -> dict[str, float] | None:
         if not (self.schedule.due(trainer.frames_before, trainer.frames) or trainer.finished):
             return None
+        start = time.perf_counter()
         frames = trainer.algorithm.env.frames_per_episode * self.samples
         if self.reevaluator is not None:
             archive = trainer.algorithm.archive
@@ -446,14 +449,16 @@ class Reevaluation(Hook):
             fitness, descriptor = self.reevaluator(archive.params[archive.filled])
             corrected = corrected_archive(archive, fitness, descriptor)
             metrics = corrected_metrics(archive, corrected)
-            return {**metrics, "corrected/frames": float(frames * len(fitness))}
-        self.env.set_seed(self.seed)
-        fitness = evaluate_policy(self.env, trainer.algorithm.policy()).fitness  # [S]
-        return {
-            "corrected/fitness": float(median(fitness)),
-            "corrected/fitness_mean": portable.mean(fitness),
-            "corrected/frames": float(frames),
-        }
+            metrics["corrected/frames"] = float(frames * len(fitness))
+        else:
+            self.env.set_seed(self.seed)
+            fitness = evaluate_policy(self.env, trainer.algorithm.policy()).fitness  # [S]
+            metrics = {
+                "corrected/fitness": float(median(fitness)),
+                "corrected/fitness_mean": portable.mean(fitness),
+                "corrected/frames": float(frames),
+            }
+        return {**metrics, "time/reevaluation_seconds": time.perf_counter() - start}
 
     def shutdown(self, trainer: Trainer) -> None:
         if self.reevaluator is not None:
