@@ -14,8 +14,11 @@ from typing import TYPE_CHECKING
 
 import torch
 
+from hexrl.algorithms._episode_collector import EpisodeCollector
 from hexrl.algorithms.archive import GridArchive
 from hexrl.algorithms.evaluation import Evaluation, Evaluator
+from hexrl.envs.contract import has_direct_step
+from hexrl.policies import PopulationPolicy
 
 if TYPE_CHECKING:
     from hexrl.envs.contract import TaskEnv
@@ -115,9 +118,13 @@ class Reevaluator:
     def __init__(self, env: TaskEnv, mlp: MLP, samples: int, seed: int, chunk: int) -> None:
         self.samples, self.seed, self.chunk = samples, seed, chunk
         self.env = env.like(chunk * samples, seed=seed, starts=samples)
-        # "rollout" resets the env at the start of each batch, after `set_seed`: the first
-        # draw of every stream, so each batch starts from the same S states.
+        # Each batch must start from a reset after `set_seed` (the first draw of every
+        # stream, so every batch starts from the same S states): "rollout" resets first, and
+        # so does a new `EpisodeCollector`, the faster loop where the env has a direct step.
         self.evaluator = Evaluator(self.env, mlp, collector="rollout")
+        cpu = self.env.device is None or self.env.device.type == "cpu"
+        loop = cpu and has_direct_step(self.env) and self.env.fixed_observations() is None
+        self.population = PopulationPolicy(mlp, chunk * samples) if loop else None
 
     def __call__(self, params: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """`[P, n]` policies to `[P, S]` fitness and `[P, S, D]` descriptors."""
@@ -125,11 +132,14 @@ class Reevaluator:
         for lo in range(0, len(params), self.chunk):
             self.env.set_seed(self.seed)
             rows = params[lo : lo + self.chunk].repeat_interleave(self.samples, 0)
-            result = self.evaluator(rows)
-            fitness.append(result.fitness.reshape(-1, self.samples))
-            descriptor.append(
-                result.descriptor.reshape(-1, self.samples, result.descriptor.shape[-1])
-            )
+            if self.population is None:
+                f, d, _ = self.evaluator(rows)
+            else:
+                self.population.set_population(rows)
+                f, d, _ = next(EpisodeCollector(self.env, self.population))
+                f, d = f[: len(rows)], d[: len(rows)]
+            fitness.append(f.reshape(-1, self.samples))
+            descriptor.append(d.reshape(-1, self.samples, d.shape[-1]))
         return torch.cat(fitness), torch.cat(descriptor)
 
     def close(self) -> None:
