@@ -17,7 +17,7 @@ from hexrl.policies import MLP
 
 def test_a_real_collector_has_the_private_state_and_it_round_trips():
     env = HexapodEnv(controller="closed_loop", num_envs=2, num_threads=1, seed=0)
-    evaluator = Evaluator(env, MLP(18, 18, [2]))
+    evaluator = Evaluator(env, MLP(18, 18, [2]), collector="Collector")
     evaluator(torch.zeros(2, evaluator.mlp.num_params))
     collector = evaluator._collector  # the TorchRL Collector this torchrl release builds
     check_internals(collector)

@@ -162,7 +162,8 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     study_dir = tmp_path / "killed"
     args = [sys.executable, "-m", "hexrl", "study", OPEN, "budget=smoke", f"study_dir={study_dir}"]
     driver = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 240
+    # A guard against a hung driver, not a timing: the loop waits on the files the runs write.
+    deadline = time.time() + 900
 
     def midway() -> list[Path]:  # runs with a checkpoint and no result yet
         return [
