@@ -143,7 +143,7 @@ def test_the_reevaluators_starts_are_the_same_in_every_call_and_run(make_hexapod
 
 
 @pytest.mark.parametrize("algorithm", ["map_elites", "random_search"])
-def test_samples_charge_every_episode_and_summarise_by_medians(make_hexapod, algorithm):
+def test_samples_charge_every_episode(make_hexapod, algorithm):
     env = make_hexapod(controller="closed_loop", num_envs=6, seed=0)
     if algorithm == "map_elites":
         algo = MAPElites(env, hidden=[2], batch_size=3, initial_batches=1, samples=2, seed=0)
