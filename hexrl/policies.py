@@ -168,10 +168,12 @@ class MLP:
             # alone, so the blocks change no bit.
             p, b = observation.shape[0], observation.shape[1]
             step = max(1, _BLOCK // max(p, 1))
+            weights = self.numpy_weights(params)
             if b <= step:
-                return self._numpy_forward(params, observation)
+                return self._numpy_forward(params, observation, weights)
             blocks = [
-                self._numpy_forward(params, observation[:, s : s + step]) for s in range(0, b, step)
+                self._numpy_forward(params, observation[:, s : s + step], weights)
+                for s in range(0, b, step)
             ]
             return torch.cat(blocks, dim=1)
         return self._torch_forward(params, observation)
@@ -189,31 +191,46 @@ class MLP:
                 h = portable.tanh(h)
         return h
 
-    def _numpy_forward(self, params: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+    def numpy_weights(self, params: torch.Tensor) -> list[tuple[np.ndarray, np.ndarray]]:
+        """`[P, n]` CPU parameters as the numpy forward pass reads them: per layer, the
+        weights `[I, O, P]` and the biases `[O, P]` in float64. A population that runs many
+        steps (`PopulationPolicy`) lays them out once."""
+        p, flat, at, weights = params.shape[0], params.detach().numpy(), 0, []
+        for i, o in self.layers:
+            weight = flat[:, at : at + i * o].reshape(p, o, i).transpose(2, 1, 0)
+            bias = flat[:, at + i * o : at + i * o + o].T
+            weights.append((weight.astype(np.float64), bias.astype(np.float64)))
+            at += i * o + o
+        return weights
+
+    def _numpy_forward(
+        self,
+        params: torch.Tensor,
+        observation: torch.Tensor,
+        weights: list[tuple[np.ndarray, np.ndarray]] | None = None,
+    ) -> torch.Tensor:
         """`__call__` on the CPU: `linear` and `portable.tanh`'s operations, one for one, in
-        numpy, laid out `[features, P, B]` so that every operation runs along the population.
+        numpy, laid out `[features, P, B]` so that every operation runs along the population
+        (`weights`: `numpy_weights(params)`, if already laid out).
 
         Written apart because a torch call costs about 4 microseconds here and numpy's about
         1, and a step of a population is dozens of small operations: this runs the closed-loop
         [4, 5] net over 200 policies about 3 times faster than the torch operations. The
         results are the same bits (`tests/test_policies.py`).
         """
-        p = params.shape[0]
-        flat = params.detach().numpy()
+        if weights is None:
+            weights = self.numpy_weights(params)
         h = observation.detach().numpy().transpose(2, 0, 1).astype(np.float64)  # [O, P, B]
-        at = 0
-        for k, (i, o) in enumerate(self.layers):
-            weight = flat[:, at : at + i * o].reshape(p, o, i).transpose(2, 1, 0)  # [I, O, P]
-            bias = flat[:, at + i * o : at + i * o + o].T.astype(np.float64)  # [O, P]
-            at += i * o + o
-            products = h[:, None] * weight.astype(np.float64)[..., None]  # [I, O, P, B]
-            out = np.repeat(bias[..., None], products.shape[-1], axis=-1)  # [O, P, B]
-            for j in range(i):
+        last = len(weights) - 1
+        for k, (weight, bias) in enumerate(weights):
+            products = h[:, None] * weight[..., None]  # [I, O, P, B]
+            out = products[0] + bias[..., None]  # [O, P, B]: bias + the first product
+            for j in range(1, len(products)):
                 out += products[j]
             h = out.astype(np.float32)
-            if k < len(self.layers) - 1 or self.head == "tanh":
+            if k < last or self.head == "tanh":
                 h = portable.tanh_numpy(h)
-            if k < len(self.layers) - 1:
+            if k < last:
                 h = h.astype(np.float64)
         return torch.from_numpy(np.ascontiguousarray(h.transpose(1, 2, 0)))
 
@@ -259,6 +276,8 @@ class PopulationPolicy(nn.Module):
         check_positive_int("num_slots", num_slots)
         self.mlp = mlp
         self.register_buffer("params", torch.zeros(num_slots, mlp.num_params))
+        self._weights: dict = {}
+        self._weights_version: tuple[int, int] | None = None
 
     def set_population(self, params: torch.Tensor) -> None:
         """Loads `[P, n]` parameters, P <= N, in place; slots past P repeat the last row.
@@ -281,11 +300,34 @@ class PopulationPolicy(nn.Module):
             self.params[:p].copy_(params)
             self.params[p:].copy_(params[-1:].expand(n - p, -1))
 
-    def forward(self, observation: torch.Tensor, slot: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, observation: torch.Tensor, slot: torch.Tensor | slice | None = None
+    ) -> torch.Tensor:
         """`[N, O]` observations to `[N, A]` actions; with `slot` (`[n]` int64 rows, a worker's
-        envs), row `slot[i]` acts for observation i."""
+        envs, or a slice of them), row `slot[i]` acts for observation i."""
+        on_cpu = self.params.device.type == "cpu" and observation.device.type == "cpu"
+        if on_cpu and (slot is None or isinstance(slot, slice)):
+            slot = slice(None) if slot is None else slot
+            weights = self._numpy_weights(slot)
+            return self.mlp._numpy_forward(None, observation[:, None, :], weights)[:, 0]
         params = self.params if slot is None else self.params[slot]
         return self.mlp(params, observation[:, None, :])[:, 0]
+
+    def _numpy_weights(self, rows: slice) -> list[tuple[np.ndarray, np.ndarray]]:
+        # Laid out once per block of rows (a lane's) and again whenever the parameters
+        # change: `set_population` and `load_state_dict` write them in place, which bumps
+        # the tensor's version.
+        # (Lanes call this from their threads at once: at worst one lays out twice.)
+        version = (self.params.data_ptr(), self.params._version)
+        cache = self._weights if self._weights_version == version else None
+        if cache is None:
+            cache = {}
+            self._weights, self._weights_version = cache, version
+        key = rows.indices(len(self.params))
+        weights = cache.get(key)
+        if weights is None:
+            weights = cache[key] = self.mlp.numpy_weights(self.params[rows])
+        return weights
 
 
 class NormalizedPolicy(nn.Module):

@@ -148,7 +148,8 @@ def tanh_numpy(x: np.ndarray) -> np.ndarray:
     Returns:
         a float32 array of `x`'s shape.
     """
-    a = np.clip(x.astype(np.float64), -_TANH_SATURATES, _TANH_SATURATES)
+    # maximum then minimum is clip's result (NaN stays NaN), without np.clip's Python wrapper.
+    a = np.minimum(np.maximum(x.astype(np.float64), -_TANH_SATURATES), _TANH_SATURATES)
     position = a * a
     position *= 1.0 / _TANH_STEP
     j = np.floor(np.fmin(position, _TANH_COLUMNS.shape[1] - 1))  # fmin: NaN gives the bound

@@ -10,7 +10,7 @@ from torch import nn
 
 from hexrl import portable
 from hexrl.envs import EPISODE_STEPS, clock
-from hexrl.policies import MLP, MLPPolicy
+from hexrl.policies import MLP, MLPPolicy, PopulationPolicy
 
 
 @pytest.mark.parametrize(
@@ -79,15 +79,18 @@ def test_bad_architectures_and_params_name_the_argument():
 
 def test_a_linear_head_drops_only_the_last_tanh():
     mlp = MLP(18, 18, [4, 5], head="linear")
-    params = torch.randn(3, mlp.num_params) * 3
-    obs = torch.randn(3, 7, 18)
+    g = torch.Generator().manual_seed(0)
+    params = torch.randn(3, mlp.num_params, generator=g) * 3
+    obs = torch.randn(3, 7, 18, generator=g)
     out = mlp(params, obs)
     assert out.abs().max() > 1  # not squashed
     tanh = MLP(18, 18, [4, 5])(params, obs)
     assert torch.equal(tanh, portable.tanh(out))  # the same layers, the tanh head on top
     policy = mlp.module(params[1])
     assert torch.equal(policy(obs[1]), out[1])  # bitwise, as for the tanh head
-    torch.testing.assert_close(policy.to_sequential()(obs[1]), out[1])
+    # torch's own tanh and matmul: close, not bitwise (outputs of up to about 30 here, whose
+    # float32 sums differ by up to 7e-5 over 3,000 random draws).
+    torch.testing.assert_close(policy.to_sequential()(obs[1]), out[1], rtol=1e-5, atol=1e-4)
     assert repr(mlp) == "MLP(18, 18, [4, 5], head='linear')"
     with pytest.raises(ValueError, match=r"head must be one of \['tanh', 'linear'\], got 'relu'"):
         MLP(18, 18, [4], head="relu")
@@ -107,3 +110,22 @@ def test_the_numpy_population_pass_is_the_torch_pass_bit_for_bit(observation_dim
         observation = torch.randn(p, b, observation_dim, generator=g) * 2
         h = mlp._torch_forward(params, observation)
         assert torch.equal(mlp(params, observation), h), (p, b)
+
+
+def test_a_population_lays_out_its_weights_again_when_they_change():
+    """`PopulationPolicy` keeps the numpy pass's weights between steps (per block of rows):
+    `set_population` and `load_state_dict` must reach the next forward pass."""
+    mlp = MLP(18, 18, [4, 5])
+    g = torch.Generator().manual_seed(0)
+    first, second = (torch.randn(6, mlp.num_params, generator=g) for _ in range(2))
+    observation = torch.randn(6, 18, generator=g)
+    population = PopulationPolicy(mlp, 6)
+    for params in (first, second, first):
+        population.set_population(params)
+        expected = mlp(params, observation[:, None])[:, 0]
+        assert torch.equal(population(observation), expected)
+        assert torch.equal(population(observation[2:5], slice(2, 5)), expected[2:5])
+    other = PopulationPolicy(mlp, 6)
+    other.set_population(second)
+    population.load_state_dict(other.state_dict())
+    assert torch.equal(population(observation), mlp(second, observation[:, None])[:, 0])

@@ -1,5 +1,5 @@
 """`EpisodeCollector`: a population's episodes from a task env's direct step, one per slot and
-batch, in one loop.
+batch, in one loop per lane of the env.
 
 Written by hand for the reason `TaskCollector` is: through TorchRL's `Collector` a
 closed-loop generation of 200 hexapods ran at about 0.72 of the raw physics on one process,
@@ -16,12 +16,13 @@ it does through `Collector`, and the episodes are bitwise those
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import torch
 
 from hexrl.algorithms._collector_state import is_torchrl_state
-from hexrl.envs.contract import TaskEnv
+from hexrl.envs.contract import TaskEnv, has_direct_lanes
 from hexrl.policies import PopulationPolicy
 
 
@@ -29,6 +30,11 @@ class EpisodeCollector:
     """Yields `(fitness [N], descriptor [N, D], diverged [N])` of one episode per slot of
     `env`, slot i acting with row i of `population`; resets every slot when built, as TorchRL's
     `Collector` does.
+
+    Where the env offers lanes (the contract's `direct_lanes`: the "mujoco" backend's, one per
+    physics thread), each lane's episodes run in a thread of their own, so that one lane's
+    Python (the policy, the task's bookkeeping) runs while the others' physics does; the
+    episodes are the same bits as in one loop over all N.
 
     Args:
         env: a task env with the contract's direct step (`has_direct_step`), batch `[N]`.
@@ -43,11 +49,26 @@ class EpisodeCollector:
         return self
 
     def __next__(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        env, last = self.env, self.env.episode_steps - 1
-        obs, ended = self._observation, None
-        with torch.no_grad():
+        # Built per batch: a lane views the env's state, which `set_state` replaces.
+        lanes = self.env.direct_lanes() if has_direct_lanes(self.env) else [self.env]
+        if len(lanes) == 1:
+            parts = [self._episodes(self.env, slice(None))]
+        else:
+            with ThreadPoolExecutor(len(lanes) - 1) as threads:
+                rest = [threads.submit(self._episodes, lane, lane.rows) for lane in lanes[1:]]
+                parts = [self._episodes(lanes[0], lanes[0].rows), *(f.result() for f in rest)]
+        self._observation = self.env.direct_reset(None)
+        fitness, descriptor, diverged = (torch.cat(part) for part in zip(*parts, strict=True))
+        return fitness, descriptor, diverged
+
+    def _episodes(self, lane: Any, rows: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The episodes of the slots `rows`, stepped through `lane` (the env or one of its
+        lanes); the results of those rows."""
+        last = self.env.episode_steps - 1
+        obs, ended = self._observation[rows], None
+        with torch.no_grad():  # (grad mode is per thread)
             for t in range(last + 1):
-                step = env.direct_step(self.population(obs))
+                step = lane.direct_step(self.population(obs, rows))
                 done = step.terminated | step.truncated
                 if ended is None:
                     ended = torch.zeros_like(done)
@@ -63,8 +84,7 @@ class EpisodeCollector:
                 ended |= done
                 obs = step.observation
                 if t < last and done.any():
-                    obs = torch.where(done[:, None], env.direct_reset(done), obs)
-        self._observation = env.direct_reset(None)
+                    obs = torch.where(done[:, None], lane.direct_reset(done), obs)
         return fitness, descriptor, diverged
 
     def state_dict(self) -> dict[str, Any]:

@@ -40,7 +40,11 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
   `TaskCollector`): `direct_reset(mask)` does what `reset` does to the envs `mask` `[N]` bool
   selects (None: all) and returns every env's observation `[N, O]`; `direct_step(action)` does
   what `step` does and returns a `DirectStep` of the entries `step` would write, as plain
-  tensors (`has_direct_step` checks for both).
+  tensors (`has_direct_step` checks for both); and optionally its lanes, `direct_lanes()`:
+  contiguous blocks of its envs, in order, each with `rows` (its slice of the N) and the
+  direct step over its rows alone (`[n]` masks, `[n, A]` actions), which different threads
+  may step at the same time, bitwise as the direct step over all N would
+  (`has_direct_lanes`; hexrl's closed-loop evaluations step one lane per physics thread).
 """
 
 from __future__ import annotations
@@ -113,6 +117,11 @@ def has_direct_step(env: object) -> bool:
     return is_task_env(env) and all(
         callable(getattr(env, name, None)) for name in ("direct_reset", "direct_step")
     )
+
+
+def has_direct_lanes(env: object) -> bool:
+    """Whether `env` has the direct step and offers its lanes (`direct_lanes`)."""
+    return has_direct_step(env) and callable(getattr(env, "direct_lanes", None))
 
 
 def has_repeated_starts(env: object) -> bool:

@@ -214,35 +214,36 @@ class LocomotionEnv(EnvBase):
         t = self._step_task(action)
         return self._output(t.contact, t.diverged, t.diverged, t.truncated, t.reward)
 
-    def _step_task(self, action: torch.Tensor) -> Transition:
-        """One control step of the task on `[N, J]` actions, checked (`step` is this and
-        `_output`)."""
+    def _step_task(self, action: torch.Tensor, task: LocomotionTask | None = None) -> Transition:
+        """One control step of the task (or of one of its lanes) on `[n, J]` actions,
+        checked (`step` is this and `_output`)."""
+        task = self.task if task is None else task
         # On a GPU the finiteness check would wait for the device every step; a NaN action
         # there makes the physics diverge instead, which ends the episode (`terminated`).
         check_tensor(
             "action",
             action,
-            (*self.batch_size, self.backend.num_joints),
+            (task.backend.num_envs, self.backend.num_joints),
             self.device,
             finite=self.device.type == "cpu",
         )
-        return self.task.step(action)
+        return task.step(action)
 
     def direct_reset(self, mask: torch.Tensor | None = None) -> torch.Tensor:
         """The task contract's direct reset: starts new episodes in the envs `mask` `[N]` bool
         selects (None: all), as `reset` does, and returns every env's `[N, O]` observation."""
-        self.task.reset(mask)
-        return self.task.observation()
+        return DirectLane(self, self.task).direct_reset(mask)
 
     def direct_step(self, action: torch.Tensor) -> DirectStep:
         """The task contract's direct step: `step` on `[N, J]` actions (checked as `step`
         checks them), returning its entries without the TensorDict around them."""
-        t = self._step_task(action)
-        task = self.task
-        return DirectStep(
-            task.observation(), t.reward, t.diverged, t.truncated, task.distance(),
-            task.descriptor(),
-        )  # fmt: skip
+        return DirectLane(self, self.task).direct_step(action)
+
+    def direct_lanes(self) -> list[DirectLane]:
+        """The task contract's lanes: one per physics thread on the "mujoco" backend (at most
+        one per env; one lane elsewhere), each with the direct step over its block of rows.
+        Build them again after `set_state` or `set_seed`."""
+        return [DirectLane(self, task) for task in self.task.lanes()]
 
     def _set_seed(self, seed: int | None) -> None:
         self.task.seed(seed)
@@ -354,3 +355,25 @@ def _check_robot(robot: object, name: str, cls: str) -> None:
     robot_name = getattr(robot, "name", robot)
     if robot_name != name:
         raise ValueError(f"{cls} is the {name}'s env, got robot={robot_name!r}")
+
+
+class DirectLane:
+    """A block of a `LocomotionEnv`'s envs, rows `rows` of its N, with the task contract's
+    direct step over them (`LocomotionEnv.direct_lanes`): `direct_reset(mask)` and
+    `direct_step(action)` as the env's, on `[n]` masks and `[n, J]` actions of its n envs.
+    Lanes share the env's state, and may step at the same time from different threads."""
+
+    def __init__(self, env: LocomotionEnv, task: LocomotionTask) -> None:
+        self.env, self.task, self.rows = env, task, task.rows
+
+    def direct_reset(self, mask: torch.Tensor | None = None) -> torch.Tensor:
+        self.task.reset(mask)
+        return self.task.observation()
+
+    def direct_step(self, action: torch.Tensor) -> DirectStep:
+        t = self.env._step_task(action, self.task)
+        task = self.task
+        return DirectStep(
+            task.observation(), t.reward, t.diverged, t.truncated, task.distance(),
+            task.descriptor(),
+        )  # fmt: skip

@@ -8,6 +8,9 @@ between substeps and the C threads share the batch.
 
 from __future__ import annotations
 
+import copy
+import itertools
+
 import mujoco
 import mujoco.rollout
 import numpy as np
@@ -83,6 +86,10 @@ class MujocoBackend(PhysicsBackend):
         self._ctrl = np.zeros((num_envs, self.num_substeps, self.model.nu))
         self._out_state = np.zeros((num_envs, self.num_substeps, size))
         self._out_sensor = np.zeros((num_envs, self.num_substeps, self.model.nsensordata))
+        self._views()
+        self._lane_pools: list[mujoco.rollout.Rollout] = []
+
+    def _views(self) -> None:
         # Torch views of the numpy buffers: no copy when the task reads them.
         self._qpos = torch.from_numpy(self._state[:, self._qpos_cols])
         self._qvel = torch.from_numpy(self._state[:, self._qvel_cols])
@@ -218,6 +225,37 @@ class MujocoBackend(PhysicsBackend):
         self._state[:] = state["state"].numpy()
         self._contact[:] = state["contact"].numpy()
 
+    def lanes(self) -> list[MujocoBackend]:
+        """One lane per thread of the pool (at most one per env), each stepping its block of
+        rows on the calling thread with its own `MjData`.
+
+        Stepping the lanes from that many threads runs a closed-loop batch faster than the
+        pool does: a control step is 3 physics steps, so the pool's hand-out and wait, once per
+        step, cost about a fifth of the physics, and the Python between the steps (the
+        policy, the task's bookkeeping) runs in one lane while the others' physics runs.
+        Each env is simulated alone either way, so the results are the same bits.
+        """
+        count = min(self.num_threads, self.num_envs)
+        if count == 1:
+            return [self]
+        while len(self._lane_pools) < count:
+            self._lane_pools.append(mujoco.rollout.Rollout(nthread=0))
+        bounds = np.linspace(0, self.num_envs, count + 1).round().astype(int)
+        blocks = itertools.pairwise(bounds.tolist())
+        return [self._lane(k, slice(lo, hi)) for k, (lo, hi) in enumerate(blocks)]
+
+    def _lane(self, k: int, rows: slice) -> MujocoBackend:
+        lane = copy.copy(self)  # the model and settings; the buffers below are views
+        lane.num_envs, lane.num_threads = rows.stop - rows.start, 1
+        lane._datas, lane._pool, lane._lane_pools = [self._datas[k]], self._lane_pools[k], []
+        lane._models = self._models[: lane.num_envs]
+        for name in ("_state", "_contact", "_ctrl", "_out_state", "_out_sensor"):
+            setattr(lane, name, getattr(self, name)[rows])
+        lane._views()
+        return lane
+
     def close(self) -> None:
+        for pool in self._lane_pools:
+            pool.close()
         if self._pool.rollout_ is not None:
             self._pool.close()

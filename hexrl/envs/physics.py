@@ -158,6 +158,16 @@ class PhysicsBackend(abc.ABC):
             ValueError: a shape differs from this backend's.
         """
 
+    def lanes(self) -> list[PhysicsBackend]:
+        """The N envs as contiguous blocks of rows, each a backend of its own that steps and
+        resets only its rows, and that can step at the same time as the others from another
+        thread (sharing this backend's state: what a lane does, this backend sees).
+
+        The default is one lane, this backend: one that cannot step blocks of rows in
+        parallel leaves its threads (or device) to do it within `step`.
+        """
+        return [self]
+
     def close(self) -> None:  # noqa: B027 (optional hook: most backends have nothing to free)
         """Frees threads or device memory; the backend can't be used afterwards."""
 

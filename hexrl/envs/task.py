@@ -14,6 +14,7 @@ so that the TorchRL env and the Gymnasium env share one definition of the task.
 
 from __future__ import annotations
 
+import copy
 import functools
 from typing import NamedTuple
 
@@ -150,6 +151,8 @@ class LocomotionTask:
         self.contact_count = torch.zeros(n, backend.num_legs, dtype=torch.int64, device=device)
         self._x_start = torch.zeros(n, dtype=torch.float64, device=device)
         self._x = torch.zeros(n, dtype=torch.float64, device=device)
+        self.rows = slice(0, n)
+        """The envs this task steps, as rows of the task it is a lane of (itself: all)."""
         self.seed(seed)
 
     def seed(self, seed: int | None) -> None:
@@ -210,19 +213,39 @@ class LocomotionTask:
         self.steps.masked_fill_(mask, 0)
         self.contact_count.masked_fill_(mask[:, None], 0)
         x = self.backend.qpos[:, 0].to(torch.float64)
-        self._x_start = torch.where(mask, x, self._x_start)
-        self._x = torch.where(mask, x, self._x)
+        # In place here and in `step`: a lane's tensors are views of its task's.
+        self._x_start.copy_(torch.where(mask, x, self._x_start))
+        self._x.copy_(torch.where(mask, x, self._x))
 
     def step(self, action: torch.Tensor) -> Transition:
         """Applies `[N, J]` actions (trusted: the envs check them) for one control step."""
         diverged = self.backend.step(action_to_control(action, self.robot))
         x = self.backend.qpos[:, 0].to(torch.float64, copy=True)
         reward = (x - self._x).to(torch.float32)
-        self._x = x
+        self._x.copy_(x)
         self.steps += 1
         contact = self.backend.contact.clone()
         self.contact_count += contact
         return Transition(reward, contact, diverged.clone(), self.steps >= self.episode_steps)
+
+    def lanes(self) -> list[LocomotionTask]:
+        """The backend's lanes (`PhysicsBackend.lanes`) as tasks over their rows: each steps
+        and resets only its envs, in this task's bookkeeping and reset-noise streams, and can
+        step at the same time as the others from another thread. Built again after
+        `load_state_dict` or `seed`, which replace what the lanes view."""
+        backends = self.backend.lanes()
+        if len(backends) == 1:
+            return [self]
+        lanes, start = [], 0
+        for backend in backends:
+            rows = slice(start, start + backend.num_envs)
+            start = rows.stop
+            lane = copy.copy(self)
+            lane.backend, lane.rows, lane._rngs = backend, rows, self._rngs[rows]
+            for name in ("steps", "contact_count", "_x_start", "_x"):
+                setattr(lane, name, getattr(self, name)[rows])
+            lanes.append(lane)
+        return lanes
 
     def observation(self) -> torch.Tensor:
         """`[N, O]` float32: the clock (open loop) or the joint angles (closed loop)."""

@@ -12,6 +12,7 @@ from torchrl.envs import EnvBase
 from hexrl.algorithms import Evaluator
 from hexrl.algorithms.evaluation import distinct_rows
 from hexrl.envs import HexapodEnv
+from hexrl.envs.contract import has_direct_lanes
 from hexrl.policies import MLP
 
 
@@ -252,20 +253,27 @@ class EndsEarly(HexapodEnv):
     """The closed-loop hexapod whose slot 0 reports a divergence at the 100th step of each of
     its episodes, so that its episodes end early and restart mid-batch."""
 
-    def _step_task(self, action):
-        t = super()._step_task(action)
+    def _step_task(self, action, task=None):
+        t = super()._step_task(action, task)
+        task = self.task if task is None else task
+        if task.rows.start > 0:  # a lane without env 0
+            return t
         flag = t.diverged.clone()
-        flag[0] |= self.task.steps[0] == 100
+        flag[0] |= task.steps[0] == 100
         return t._replace(diverged=flag)
 
 
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("kind", [HexapodEnv, EndsEarly])
-def test_the_task_loop_gives_the_collectors_episodes_and_resumes_from_either(kind):
+def test_the_task_loop_gives_the_collectors_episodes_and_resumes_from_either(kind, threads):
+    """With 2 physics threads the task loop steps 2 lanes (rows 0-1 and 2) in 2 threads,
+    TorchRL's `Collector` the 3 envs through the physics' thread pool: the same bits."""
     mlp = MLP(18, 18, [3])
     batches = [_params(mlp, 5, seed=k) for k in range(3)]  # 2 batches of 3 each, padded
     results, states = {}, {}
     for collector in ("Collector", "task"):
-        env = kind(controller="closed_loop", num_envs=3, num_threads=1, seed=5)
+        env = kind(controller="closed_loop", num_envs=3, num_threads=threads, seed=5)
+        assert len(env.direct_lanes()) == threads
         evaluator = Evaluator(env, mlp, collector=collector)
         results[collector] = [evaluator(batches[0])]
         states[collector] = (env.get_state(), evaluator.state_dict())
@@ -278,7 +286,7 @@ def test_the_task_loop_gives_the_collectors_episodes_and_resumes_from_either(kin
         assert all(r.diverged.tolist() == flags for r in results["task"])
     # Each resumes from the other's state (the task loop from TorchRL's carrier too).
     for saved, loader in (("Collector", "task"), ("task", "task")):
-        env = kind(controller="closed_loop", num_envs=3, num_threads=1, seed=99)
+        env = kind(controller="closed_loop", num_envs=3, num_threads=3 - threads, seed=99)
         evaluator = Evaluator(env, mlp, collector=loader)
         env_state, state = states[saved]
         env.set_state(env_state)
@@ -297,5 +305,6 @@ def test_auto_takes_the_task_loop_where_the_env_has_a_direct_step():
     assert Evaluator(Uneven(3), mlp).collector_name == "Collector"
     env = HexapodEnv(controller="closed_loop", num_envs=2, num_threads=1)
     assert Evaluator(env, MLP(18, 18, [2])).collector_name == "task"
+    assert has_direct_lanes(env) and not has_direct_lanes(Uneven(3))
     with pytest.raises(ValueError, match="collector 'task' steps the task contract's direct"):
         Evaluator(Uneven(3), mlp, collector="task")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import mujoco
 import numpy as np
 import pytest
@@ -121,3 +123,29 @@ def test_run_episodes_in_chunks_equals_one_call(monkeypatch):
     chunked = backend.run_episodes(target, zero, zero)
     for name in ("qpos", "qvel", "contact", "diverged"):
         assert torch.equal(getattr(whole, name), getattr(chunked, name)), name
+
+
+def test_lanes_step_their_rows_from_threads_as_the_whole_backend_does():
+    target = random_actions(5, 20, seed=4).to(F64)
+    zero, vel = torch.zeros(5, 18, dtype=F64), torch.zeros(5, 18, dtype=F64)
+    vel[3, 4] = 1e12  # env 3, in the second lane, diverges at its first step
+    whole = MujocoBackend(num_envs=5, num_threads=1)
+    laned = MujocoBackend(num_envs=5, num_threads=2)
+    for backend in (whole, laned):
+        backend.reset(all_rows(5), zero, vel)
+    lanes = laned.lanes()
+    assert [lane.num_envs for lane in lanes] == [2, 3] and whole.lanes() == [whole]
+    rows = [slice(0, 2), slice(2, 5)]
+    with ThreadPoolExecutor(2) as threads:
+        for t in range(20):
+            diverged = whole.step(target[:, t])
+            steps = threads.map(lambda lane, r, t=t: lane.step(target[r, t]), lanes, rows)
+            assert torch.equal(torch.cat(list(steps)), diverged)
+            assert torch.equal(laned.qpos, whole.qpos) and torch.equal(laned.qvel, whole.qvel)
+            assert torch.equal(laned.contact, whole.contact)
+    # A lane resets only its rows, as the whole backend does with those rows masked.
+    offset = torch.full((5, 18), 0.1, dtype=F64)
+    whole.reset(torch.tensor([False, False, False, True, False]), offset, zero)
+    lanes[1].reset(torch.tensor([False, True, False]), offset[2:], zero[2:])
+    assert torch.equal(laned.qpos, whole.qpos) and torch.equal(laned.contact, whole.contact)
+    laned.close()
