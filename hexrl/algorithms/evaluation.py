@@ -9,8 +9,9 @@ fastest path the env offers:
 - otherwise a collector over the env's N slots with a `PopulationPolicy` (slot i acts with
   row i), N policies per collected batch of N x T frames; a last, partial batch is padded
   with copies of its final policy, whose results are dropped. "auto" (the default) takes
-  `EpisodeCollector`, a loop over the env's direct step, where the env offers one on the
-  CPU, and TorchRL's `Collector` elsewhere; the two give bitwise the same episodes.
+  `EpisodeCollector`, a loop over the env's direct step (one per lane of the env, each in a
+  thread of its own, where it offers lanes), where the env offers one on the CPU, and
+  TorchRL's `Collector` elsewhere; the two give bitwise the same episodes.
   `MultiSyncCollector` splits the slots over worker processes instead, and `rollout` steps
   them with `env.rollout`.
 """
@@ -92,7 +93,8 @@ class CollectorOptions:
     collector: str = "auto"
     """"auto" (the default): "task" where the env offers the task contract's direct step on
     the CPU (hexrl's robots), else "Collector"; "task" (`EpisodeCollector`: a loop over the
-    env's direct step, the same episodes as "Collector" in less time), "Collector" (TorchRL's,
+    env's direct step, one thread per physics thread on the "mujoco" backend, the same
+    episodes as "Collector" in less time), "Collector" (TorchRL's,
     in this process), "MultiSyncCollector" (TorchRL's, the env's N slots split over
     `collector_workers` processes) or "rollout" (`env.rollout`, the path before collectors).
     Where the env has a fast path (the open loop without reset noise) it is used instead."""

@@ -88,6 +88,7 @@ class MujocoBackend(PhysicsBackend):
         self._out_sensor = np.zeros((num_envs, self.num_substeps, self.model.nsensordata))
         self._views()
         self._lane_pools: list[mujoco.rollout.Rollout] = []
+        self._is_lane = False
 
     def _views(self) -> None:
         # Torch views of the numpy buffers: no copy when the task reads them.
@@ -248,6 +249,7 @@ class MujocoBackend(PhysicsBackend):
         lane = copy.copy(self)  # the model and settings; the buffers below are views
         lane.num_envs, lane.num_threads = rows.stop - rows.start, 1
         lane._datas, lane._pool, lane._lane_pools = [self._datas[k]], self._lane_pools[k], []
+        lane._is_lane = True
         lane._models = self._models[: lane.num_envs]
         for name in ("_state", "_contact", "_ctrl", "_out_state", "_out_sensor"):
             setattr(lane, name, getattr(self, name)[rows])
@@ -255,6 +257,8 @@ class MujocoBackend(PhysicsBackend):
         return lane
 
     def close(self) -> None:
+        if self._is_lane:  # a view: its backend owns the pool
+            return
         for pool in self._lane_pools:
             pool.close()
         if self._pool.rollout_ is not None:
