@@ -120,7 +120,7 @@ def test_spec_overrides_reach_every_run_and_no_reevaluation_leaves_no_corrected_
     )
     plan = plan_final(spec, plan_search(spec), {n: [BASE] for n in spec.algorithms})
     assert all("env.reset_noise_scale=0" in r.overrides for r in plan.runs)
-    plain = load_spec(SPECS / "closed_loop.yaml", ["budget=laptop"])
+    plain = load_spec(SPECS / "closed_loop.yaml", ["budget=laptop_search"])
     assert {e.metrics.corrected for e in plain.algorithms.values()} == {None}
     plan = plan_final(plain, plan_search(plain), {n: [BASE] for n in plain.algorithms})
     assert not any(o.startswith("reevaluation.") for r in plan.runs for o in r.overrides)

@@ -46,6 +46,15 @@ claims:
     paper_b: 6.6
     paper_p: 0.0006
     paper_n: 20
+  - kind: greater
+    text: "Closed loop, MAP-Elites ends above PPO (§4.2), judged on the corrected archive"
+    note: >-
+      hexrl's correction (the budgets with `reevaluation`): every elite's median over the same
+      seeded noisy starts; PPO's mean action over the same starts
+    a: map_elites
+    b: ppo
+    metric: corrected
+    paper_frames: 1_600_000_000
   - kind: elites_above
     text: "MAP-Elites' archives hold 3 to 25 controllers above PPO's median (§4.2, Fig. 1 right)"
     a: map_elites
@@ -95,6 +104,7 @@ budgets:
     final: {frames: 1_998_000, select: base, replications: 10}
     log_every: 333_000            # 5 generations of 200
     checkpoint_every: 666_000
+    reevaluation: 8               # the corrected view: each run's end from 8 seeded starts
   laptop_search:
     note: >-
       The paper's two phases at laptop size, about 50 minutes on 2 cores by the dry run:
@@ -122,3 +132,4 @@ budgets:
     final: {frames: 1_598_599_800, select: best, top: 1, replications: 20}
     log_every: 19_980_000         # 300 generations of 200
     checkpoint_every: 20_000_000
+    reevaluation: 8               # hexrl's choice (the Uncertain QD papers use 512)
