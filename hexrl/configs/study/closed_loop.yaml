@@ -100,7 +100,9 @@ budgets:
       The paper's selected configs (its Table 1) with 10 seeds each at 2 M frames per run
       (the paper: 20 seeds at 1.6 B, after 50 configs x 3 seeds at 533 M per algorithm, which
       does not fit here). The dry run's first-steps speeds put it at about 40 minutes on 2
-      cores; evolved closed-loop gaits make more contacts and run slower than random ones.
+      cores; evolved closed-loop gaits make more contacts and run slower than random ones,
+      and each MAP-Elites run's re-evaluation (every elite from 8 starts) costs about as
+      many frames again as its training.
     final: {frames: 1_998_000, select: base, replications: 10}
     log_every: 333_000            # 5 generations of 200
     checkpoint_every: 666_000
