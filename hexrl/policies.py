@@ -205,7 +205,7 @@ class MLP:
 
     def _numpy_forward(
         self,
-        params: torch.Tensor,
+        params: torch.Tensor | None,
         observation: torch.Tensor,
         weights: list[tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> torch.Tensor:
