@@ -32,9 +32,8 @@ class EpisodeCollector:
     `Collector` does.
 
     Where the env offers lanes (the contract's `direct_lanes`: the "mujoco" backend's, one per
-    physics thread), each lane's episodes run in a thread of their own, so that one lane's
-    Python (the policy, the task's bookkeeping) runs while the others' physics does; the
-    episodes are the same bits as in one loop over all N.
+    physics thread), each lane's episodes run in a thread of their own, without the physics
+    pool's hand-out at every step; the episodes are the same bits as in one loop over all N.
 
     Args:
         env: a task env with the contract's direct step (`has_direct_step`), batch `[N]`.

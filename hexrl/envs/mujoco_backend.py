@@ -230,11 +230,11 @@ class MujocoBackend(PhysicsBackend):
         """One lane per thread of the pool (at most one per env), each stepping its block of
         rows on the calling thread with its own `MjData`.
 
-        Stepping the lanes from that many threads runs a closed-loop batch faster than the
-        pool does: a control step is 3 physics steps, so the pool's hand-out and wait, once per
-        step, cost about a fifth of the physics, and the Python between the steps (the
-        policy, the task's bookkeeping) runs in one lane while the others' physics runs.
-        Each env is simulated alone either way, so the results are the same bits.
+        A control step is 3 physics steps, so the pool's hand-out and wait, once per step,
+        are a large share of it: a bare loop of two lanes (the policy and the physics calls
+        alone) ran a closed-loop batch at 0.94 of whole-episode calls where one loop over the
+        pool ran at 0.76; with the task's per-step bookkeeping in each lane the two measure
+        alike (docs/speed.md). Each env is simulated alone either way: the same bits.
         """
         count = min(self.num_threads, self.num_envs)
         if count == 1:
