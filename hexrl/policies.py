@@ -279,6 +279,10 @@ class PopulationPolicy(nn.Module):
         self._weights: dict = {}
         self._weights_version: tuple[int, int] | None = None
 
+    def __getstate__(self) -> dict:
+        # Copies and pickles lay their weights out again: the cache is keyed on this tensor.
+        return {**super().__getstate__(), "_weights": {}, "_weights_version": None}
+
     def set_population(self, params: torch.Tensor) -> None:
         """Loads `[P, n]` parameters, P <= N, in place; slots past P repeat the last row.
 
@@ -316,8 +320,10 @@ class PopulationPolicy(nn.Module):
     def _numpy_weights(self, rows: slice) -> list[tuple[np.ndarray, np.ndarray]]:
         # Laid out once per block of rows (a lane's) and again whenever the parameters
         # change: `set_population` and `load_state_dict` write them in place, which bumps
-        # the tensor's version.
+        # the tensor's version (a write through `.data` would not: those two are the ways in).
         # (Lanes call this from their threads at once: at worst one lays out twice.)
+        if self.params.is_inference():  # made in inference mode: no version to key on
+            return self.mlp.numpy_weights(self.params[rows])
         version = (self.params.data_ptr(), self.params._version)
         cache = self._weights if self._weights_version == version else None
         if cache is None:

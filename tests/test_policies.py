@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import warnings
 
 import pytest
@@ -129,3 +130,5 @@ def test_a_population_lays_out_its_weights_again_when_they_change():
     other.set_population(second)
     population.load_state_dict(other.state_dict())
     assert torch.equal(population(observation), mlp(second, observation[:, None])[:, 0])
+    twin = copy.deepcopy(population)  # a copy lays out its own
+    assert twin._weights == {} and torch.equal(twin(observation), population(observation))

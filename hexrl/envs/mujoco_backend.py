@@ -3,7 +3,8 @@
 One `MjModel`, one `MjData` per worker thread and a persistent `mujoco.rollout.Rollout` thread
 pool. The N env states live in one `[N, nstate]` array of MuJoCo's full physics state; a control
 step is one `rollout` call of `num_substeps` physics steps over all N, so no Python runs
-between substeps and the C threads share the batch.
+between substeps and the C threads share the batch; or, through `lanes()`, one call per block
+of rows, each on its calling thread.
 """
 
 from __future__ import annotations

@@ -308,3 +308,16 @@ def test_auto_takes_the_task_loop_where_the_env_has_a_direct_step():
     assert has_direct_lanes(env) and not has_direct_lanes(Uneven(3))
     with pytest.raises(ValueError, match="collector 'task' steps the task contract's direct"):
         Evaluator(Uneven(3), mlp, collector="task")
+
+
+def test_an_evaluator_built_in_inference_mode_evaluates_as_one_built_outside_it():
+    """Its population's parameters are then inference tensors, which have no version for the
+    numpy weights' cache to key on; its lanes' threads run outside inference mode."""
+    mlp = MLP(18, 18, [3])
+    params = _params(mlp, 3)
+    results = []
+    for threads, inference in ((1, False), (2, True)):
+        env = HexapodEnv(controller="closed_loop", num_envs=3, num_threads=threads, seed=0)
+        with torch.inference_mode(inference):
+            results.append(Evaluator(env, mlp)(params))
+    assert all(torch.equal(a, b) for a, b in zip(*results, strict=True))
