@@ -9,15 +9,18 @@
     which two versions of hexrl compare on more steadily than m/a when the machine is shared
     (m/a moves with the physics' time from call to call; o/a does not). Closed loop (a)
     replays the recorded targets from the noise-free pose, and the same offspring are also
-    evaluated alone by each way of collecting them (`Evaluator` with "Collector", "rollout"
-    and "MultiSyncCollector" over 2 worker processes, which start before the first round),
-    each on its own env.
+    evaluated alone by each way of collecting them (`Evaluator` with "auto", "task",
+    "Collector", "rollout" and "MultiSyncCollector" over 2 worker processes, which start
+    before the first round; `--collectors` picks some), each on its own env. Every ratio to
+    (a) divides by the mean of the raw physics timed just before and just after the
+    contender: on a shared machine the speed drifts within a round.
 (2) The median time to insert a batch of 200 into a 15,625-cell (5 bins, 6-D) archive, hexrl's
     `GridArchive.insert` next to pyribs' `GridArchive.add` on the same batches
     (`pip install ribs`, a benchmark-only extra: `pip install -e ".[bench]"`).
 
     python benchmarks/map_elites.py [--rounds 5] [--controllers open_loop closed_loop]
         [--samples N]   (N episodes per offspring; the rates count episodes)
+        [--collectors [auto task Collector rollout MultiSyncCollector]]
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ from hexrl.algorithms.evaluation import COLLECTORS, Evaluator
 from hexrl.envs import HexapodEnv
 
 
-def evaluations(controller: str, rounds: int, samples: int = 1) -> dict[str, list[float]]:
+def evaluations(
+    controller: str, rounds: int, samples: int = 1, collectors: tuple[str, ...] = COLLECTORS
+) -> dict[str, list[float]]:
     env = HexapodEnv(controller=controller, num_envs=200, seed=0)
     replay = HexapodEnv(controller=controller, num_envs=200 * samples, seed=0)
     hidden = [4, 4] if controller == "open_loop" else [4, 5]
@@ -44,7 +49,7 @@ def evaluations(controller: str, rounds: int, samples: int = 1) -> dict[str, lis
     me.step(), me.step()  # the random start and a first generation, untimed
     zeros = torch.zeros(200 * samples, 18, dtype=torch.float64)
     episodes = 200 * samples
-    rates = {"a": [], "m": [], "o": []}
+    rates = {"a": [], "m": [], "o": [], "m/a": []}
     physics = env.backend.run_episodes
     inside = [0.0]
 
@@ -58,30 +63,41 @@ def evaluations(controller: str, rounds: int, samples: int = 1) -> dict[str, lis
     env.backend.run_episodes = timed_physics  # the instance's attribute: this env only
     evaluators = {}
     if controller == "closed_loop":
-        for name in COLLECTORS:
+        for name in collectors:
             other = HexapodEnv(controller=controller, num_envs=200, seed=0)
             evaluators[name] = Evaluator(other, me.mlp, collector=name, workers=2)
             evaluators[name](me._to_params(torch.rand(200, me.mlp.num_params)))  # warm-up
-            rates[name] = []
+            rates[name], rates[f"{name}/a"] = [], []
+
+    def raw_rate() -> float:
+        start = time.perf_counter()
+        physics(targets, zeros, zeros)
+        return episodes / (time.perf_counter() - start)
+
     for _ in range(rounds):
         state = me.state_dict()
         params = me._to_params(me._offspring())  # what the next step() will evaluate
         me.load_state_dict(state)
         targets = recorded_targets(replay, me.mlp, params.repeat_interleave(samples, 0))
-        start = time.perf_counter()
-        physics(targets, zeros, zeros)
-        raw = time.perf_counter() - start
-        rates["a"].append(episodes / raw)
+        before = raw_rate()
+        rates["a"].append(before)
         inside[0] = 0.0
         start = time.perf_counter()
         me.step()
         step = time.perf_counter() - start
         rates["m"].append(episodes / step)
-        rates["o"].append((step - inside[0]) / raw)
+        rates["o"].append((step - inside[0]) * before / episodes)
+        # Each contender against the mean of the raw physics timed just before and just
+        # after it: on a shared machine the speed drifts within a round.
+        after = raw_rate()
+        rates["m/a"].append(episodes / step / ((before + after) / 2))
         for name, evaluator in evaluators.items():
+            before = after
             start = time.perf_counter()
             evaluator(params)
             rates[name].append(200 / (time.perf_counter() - start))
+            after = raw_rate()
+            rates[f"{name}/a"].append(rates[name][-1] / ((before + after) / 2))
     for evaluator in evaluators.values():
         evaluator.close()
         evaluator.env.close()
@@ -133,13 +149,20 @@ def main() -> None:
         choices=["open_loop", "closed_loop"],
         help="which to time (default both)",
     )
+    parser.add_argument(
+        "--collectors",
+        nargs="*",
+        default=list(COLLECTORS),
+        choices=COLLECTORS,
+        help="closed loop: the ways of collecting timed alone (default all; none: the step only)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)  # as `hexrl` does: the physics threads take the cores
     print(f"(1) evaluations/s, one generation of 200 per round, median of {args.rounds} rounds")
     print(f"{'controller':<12}{'a raw':>9}{'m step':>9}{'m/a':>7}{'o/a':>7}   per-round m/a")
     for controller in args.controllers:
-        r = evaluations(controller, args.rounds, args.samples)
-        ratio = [m / a for m, a in zip(r["m"], r["a"], strict=True)]
+        r = evaluations(controller, args.rounds, args.samples, tuple(args.collectors))
+        ratio = r["m/a"]
         # Closed loop the step steps the physics rather than calling run_episodes: no o/a.
         outside = f"{statistics.median(r['o']):>7.3f}" if controller == "open_loop" else "      -"
         print(
@@ -148,7 +171,7 @@ def main() -> None:
         )
         for name in COLLECTORS:
             if name in r:
-                alone = [c / a for c, a in zip(r[name], r["a"], strict=True)]
+                alone = r[f"{name}/a"]
                 print(
                     f"  evaluation alone, {name:<19} {statistics.median(r[name]):>6,.0f} "
                     f"evaluations/s, /a {statistics.median(alone):.3f}   "

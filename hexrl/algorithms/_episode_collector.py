@@ -19,6 +19,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numpy as np
 import torch
 
 from hexrl.algorithms._collector_state import is_torchrl_state
@@ -63,28 +64,33 @@ class EpisodeCollector:
     def _episodes(self, lane: Any, rows: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The episodes of the slots `rows`, stepped through `lane` (the env or one of its
         lanes); the results of those rows."""
+        # The loop's own bookkeeping in numpy, on the CPU tensors' views: a torch call on
+        # these small tensors costs several times numpy's, at every step of every lane.
         last = self.env.episode_steps - 1
         obs, ended = self._observation[rows], None
         with torch.no_grad():  # (grad mode is per thread)
             for t in range(last + 1):
                 step = lane.direct_step(self.population(obs, rows))
-                done = step.terminated | step.truncated
+                terminated = step.terminated.numpy()
+                done = terminated | step.truncated.numpy()
                 if ended is None:
-                    ended = torch.zeros_like(done)
-                    fitness, descriptor = step.fitness.clone(), step.descriptor.clone()
-                    diverged = step.terminated.clone()
+                    ended = np.zeros_like(done)
+                    fitness = step.fitness.numpy().copy()
+                    descriptor = step.descriptor.numpy().copy()
+                    diverged = terminated.copy()
                 # A slot's episode is its first in the batch: read at its first end, or at
                 # the batch's last step where it never ended.
                 take = ~ended if t == last else done & ~ended
                 if t > 0 and take.any():
-                    fitness = torch.where(take, step.fitness, fitness)
-                    descriptor = torch.where(take[:, None], step.descriptor, descriptor)
-                    diverged = torch.where(take, step.terminated, diverged)
+                    fitness[take] = step.fitness.numpy()[take]
+                    descriptor[take] = step.descriptor.numpy()[take]
+                    diverged[take] = terminated[take]
                 ended |= done
                 obs = step.observation
                 if t < last and done.any():
-                    obs = torch.where(done[:, None], lane.direct_reset(done), obs)
-        return fitness, descriptor, diverged
+                    mask = torch.from_numpy(done)
+                    obs = torch.where(mask[:, None], lane.direct_reset(mask), obs)
+        return torch.from_numpy(fitness), torch.from_numpy(descriptor), torch.from_numpy(diverged)
 
     def state_dict(self) -> dict[str, Any]:
         """The observations the next batch starts from (the env's own state is the env's)."""

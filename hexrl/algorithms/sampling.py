@@ -108,43 +108,65 @@ class Reevaluator:
 
     Args:
         env: a task env with the contract's repeated starts (`has_repeated_starts`); its
-            copy `like(chunk * samples, seed=seed, starts=samples)` runs the episodes.
+            copies `like(chunk * samples, seed=seed, starts=samples)` run the episodes (the
+            last batch of a call, if smaller, on a copy of its own size: env i's episodes do
+            not depend on the number of envs, so the results are the same bits).
         mlp: the policies' architecture.
         samples: S, starts per policy.
         seed: the starts' seed.
-        chunk: policies per batch of episodes (the copy has `chunk * samples` envs).
+        chunk: policies per batch of episodes.
     """
 
     def __init__(self, env: TaskEnv, mlp: MLP, samples: int, seed: int, chunk: int) -> None:
         self.samples, self.seed, self.chunk = samples, seed, chunk
-        self.env = env.like(chunk * samples, seed=seed, starts=samples)
-        # Each batch must start from a reset after `set_seed` (the first draw of every
-        # stream, so every batch starts from the same S states): "rollout" resets first, and
-        # so does a new `EpisodeCollector`, the faster loop where the env has a direct step.
-        self.evaluator = Evaluator(self.env, mlp, collector="rollout")
-        cpu = self.env.device is None or self.env.device.type == "cpu"
-        loop = cpu and has_direct_step(self.env) and self.env.fixed_observations() is None
-        self.population = PopulationPolicy(mlp, chunk * samples) if loop else None
+        self._source, self._mlp = env, mlp
+        self._batches: dict[int, tuple[TaskEnv, Evaluator, PopulationPolicy | None]] = {}
+
+    def _batch(self, rows: int) -> tuple[TaskEnv, Evaluator, PopulationPolicy | None]:
+        """The env copy with `rows` envs, its evaluator and, where the copy has a direct step
+        on the CPU, the population its faster loop steps; built at first use. Besides the
+        full chunk's, one smaller copy is kept (the last batch's size follows the archive)."""
+        batch = self._batches.get(rows)
+        if batch is None:
+            for n in [n for n in self._batches if n != self.chunk * self.samples]:
+                self._close(self._batches.pop(n))
+            env = self._source.like(rows, seed=self.seed, starts=self.samples)
+            # Each batch must start from a reset after `set_seed` (the first draw of every
+            # stream, so every batch starts from the same S states): "rollout" resets first,
+            # and so does a new `EpisodeCollector`.
+            evaluator = Evaluator(env, self._mlp, collector="rollout")
+            cpu = env.device is None or env.device.type == "cpu"
+            loop = cpu and has_direct_step(env) and env.fixed_observations() is None
+            batch = self._batches[rows] = (
+                env, evaluator, PopulationPolicy(self._mlp, rows) if loop else None
+            )  # fmt: skip
+        return batch
 
     def __call__(self, params: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """`[P, n]` policies to `[P, S]` fitness and `[P, S, D]` descriptors."""
         fitness, descriptor = [], []
         for lo in range(0, len(params), self.chunk):
-            self.env.set_seed(self.seed)
             rows = params[lo : lo + self.chunk].repeat_interleave(self.samples, 0)
-            if self.population is None:
-                f, d, _ = self.evaluator(rows)
+            env, evaluator, population = self._batch(len(rows))
+            env.set_seed(self.seed)
+            if population is None:
+                f, d, _ = evaluator(rows)
             else:
-                self.population.set_population(rows)
-                f, d, _ = next(EpisodeCollector(self.env, self.population))
-                f, d = f[: len(rows)], d[: len(rows)]
+                population.set_population(rows)
+                f, d, _ = next(EpisodeCollector(env, population))
             fitness.append(f.reshape(-1, self.samples))
             descriptor.append(d.reshape(-1, self.samples, d.shape[-1]))
         return torch.cat(fitness), torch.cat(descriptor)
 
+    @staticmethod
+    def _close(batch: tuple[TaskEnv, Evaluator, PopulationPolicy | None]) -> None:
+        batch[1].close()
+        batch[0].close(raise_if_closed=False)
+
     def close(self) -> None:
-        self.evaluator.close()
-        self.env.close(raise_if_closed=False)
+        for batch in self._batches.values():
+            self._close(batch)
+        self._batches.clear()
 
 
 def corrected_archive(

@@ -235,7 +235,8 @@ class MujocoBackend(PhysicsBackend):
         are a large share of it: a bare loop of two lanes (the policy and the physics calls
         alone) ran a closed-loop batch at 0.94 of whole-episode calls where one loop over the
         pool ran at 0.76; with the task's per-step bookkeeping in each lane the two measure
-        alike (docs/speed.md). Each env is simulated alone either way: the same bits.
+        alike, within a noisy machine's spread (docs/speed.md). Each env is simulated alone
+        either way: the same bits.
         """
         count = min(self.num_threads, self.num_envs)
         if count == 1:

@@ -39,6 +39,11 @@ def _sign(robot: Robot, device: torch.device) -> torch.Tensor:
     return torch.tensor(robot.action_sign, dtype=torch.float64, device=device)
 
 
+@functools.cache
+def _sign_numpy(robot: Robot) -> np.ndarray:
+    return np.array(robot.action_sign, dtype=np.float64)
+
+
 def action_to_control(action: torch.Tensor, robot: str | Robot = "hexapod") -> torch.Tensor:
     """Maps actions to controls: clipped to [-1, 1], then the robot's per-actuator sign (the
     hexapod's: joint targets in radians with the lab's code's sign rule).
@@ -219,6 +224,8 @@ class LocomotionTask:
 
     def step(self, action: torch.Tensor) -> Transition:
         """Applies `[N, J]` actions (trusted: the envs check them) for one control step."""
+        if self.backend.device.type == "cpu":
+            return self._step_numpy(action)
         diverged = self.backend.step(action_to_control(action, self.robot))
         x = self.backend.qpos[:, 0].to(torch.float64, copy=True)
         reward = (x - self._x).to(torch.float32)
@@ -227,6 +234,26 @@ class LocomotionTask:
         contact = self.backend.contact.clone()
         self.contact_count += contact
         return Transition(reward, contact, diverged.clone(), self.steps >= self.episode_steps)
+
+    def _step_numpy(self, action: torch.Tensor) -> Transition:
+        # `step` on the CPU, its operations one for one in numpy on the same buffers (the
+        # tensors' `.numpy()` views): the same bits (IEEE arithmetic, casts rounded to
+        # nearest), written apart because a torch call on these small tensors costs about 4
+        # times numpy's, and a closed-loop evaluation steps them hundreds of times a batch.
+        control = np.maximum(action.detach().numpy().astype(np.float64), -1.0)
+        np.minimum(control, 1.0, out=control)
+        control *= _sign_numpy(self.robot)
+        diverged = self.backend.step(torch.from_numpy(control)).numpy().copy()
+        x = self.backend.qpos.numpy()[:, 0].astype(np.float64)
+        last = self._x.numpy()
+        reward = (x - last).astype(np.float32)
+        last[:] = x
+        steps = self.steps.numpy()
+        steps += 1
+        contact = self.backend.contact.numpy().copy()
+        self.contact_count.numpy()[:] += contact
+        truncated = steps >= self.episode_steps
+        return Transition(*map(torch.from_numpy, (reward, contact, diverged, truncated)))
 
     def lanes(self) -> list[LocomotionTask]:
         """The backend's lanes (`PhysicsBackend.lanes`) as tasks over their rows: each steps
@@ -251,10 +278,14 @@ class LocomotionTask:
         """`[N, O]` float32: the clock (open loop) or the joint angles (closed loop)."""
         if self.controller == "open_loop":
             return clock(self.steps, self.robot.control_ms)
+        if self.backend.device.type == "cpu":  # (as `_step_numpy`, for the same reason)
+            return torch.from_numpy(self.backend.qpos.numpy()[:, JOINT_QPOS].astype(np.float32))
         return self.backend.qpos[:, JOINT_QPOS].to(torch.float32)
 
     def distance(self) -> torch.Tensor:
         """`[N]` float32 metres walked along x since the episode started."""
+        if self._x.device.type == "cpu":
+            return torch.from_numpy((self._x.numpy() - self._x_start.numpy()).astype(np.float32))
         return (self._x - self._x_start).to(torch.float32)
 
     def up(self) -> torch.Tensor:
@@ -267,6 +298,10 @@ class LocomotionTask:
         Exact fractions k / steps, not rounded to 2 decimals as the lab's DutyCycle code does:
         binning them is the archive's job.
         """
+        if self.steps.device.type == "cpu":
+            steps = np.maximum(self.steps.numpy(), 1).astype(np.float32)
+            count = self.contact_count.numpy().astype(np.float32)
+            return torch.from_numpy(count / steps[:, None])
         steps = self.steps.clamp(min=1).to(torch.float32)
         return self.contact_count.to(torch.float32) / steps[:, None]
 

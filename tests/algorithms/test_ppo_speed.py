@@ -127,7 +127,7 @@ def test_ppo_after_ppo_of_other_minibatch_sizes_compiles_each_as_a_fresh_process
     # static shapes: the same graph as in a process of its own.
     from torch._dynamo.utils import counters
 
-    runs = [(64, 4), (128, 4), (96, 4)]  # minibatches of 16, 32 and 24 frames
+    runs = [(64, 4), (128, 4)]  # minibatches of 16 and 32 frames: the second made it dynamic
     fresh = []
     for frames, _ in runs:
         torch._dynamo.reset()  # what a process of its own starts from

@@ -131,6 +131,7 @@ def test_the_reevaluators_starts_are_the_same_in_every_call_and_run(make_hexapod
     assert torch.equal(a[0], b[0]) and torch.equal(a[0], c[0]) and torch.equal(a[1], c[1])
     assert a[0].shape == (3, 4) and a[1].shape == (3, 4, 6)
     assert len(set(a[0][0].tolist())) == 4  # four different starts
+    assert sorted(first._batches) == [4, 8]  # the last batch of 1 on a copy of its size
     # Sample k is the policy's episode from env k of `like(4, seed=7)`.
     alone = env.like(4, seed=7)
     for i in range(3):

@@ -42,8 +42,13 @@ PPO += ["algorithm.staggered_starts=false", "algorithm.compile=false"]
 CASES = {
     "me_open": ("map_elites/open_loop.yaml", [*ME, "env.num_envs=20"]),
     "me_closed": ("map_elites/closed_loop.yaml", [*ME, "env.num_envs=20"]),
-    # 16 envs for 20 offspring: the second batch of each generation is padded.
-    "me_closed_pad": ("map_elites/closed_loop.yaml", [*ME, "env.num_envs=16"]),
+    # 16 envs for 20 offspring: the second batch of each generation is padded; and 2 physics
+    # threads, so the evaluation steps two lanes of 8 in threads of their own (the bits do
+    # not depend on the threads: the record is the same).
+    "me_closed_pad": (
+        "map_elites/closed_loop.yaml",
+        [*ME, "env.num_envs=16", "env.num_threads=2"],
+    ),
     "rs_closed": (
         "random_search/closed_loop.yaml",
         ["total_frames=20000", "env.num_envs=10", "algorithm.population_size=20"],
@@ -69,7 +74,7 @@ def run_case(case: str) -> dict[str, Any]:
     from hexrl.trainer import Trainer
 
     path, overrides = CASES[case]
-    config = load_config(CONFIGS / path, [*overrides, *SMALL])
+    config = load_config(CONFIGS / path, [*SMALL, *overrides])  # a case's own settings win
     algorithm, hooks = build_run(config)
     hooks = [hook for hook in hooks if type(hook).__name__ == "Evaluation"]
     metrics = Trainer(algorithm, config.total_frames, hooks=hooks, seed=config.seed).train()
