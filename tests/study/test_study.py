@@ -3,6 +3,7 @@ driver killed with SIGKILL and restarted, and the study's refusals."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
@@ -65,6 +66,12 @@ def _token_pids(token: str) -> list[int]:
         except (OSError, ValueError):
             continue
     return pids
+
+
+def _signal(pids: list[int], sig: int) -> None:
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError):  # it ended since it was listed
+            os.kill(pid, sig)
 
 
 def _gone(token: str, most: float = 120.0) -> None:
@@ -172,11 +179,20 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
             if not (p.parent.parent / "result.json").exists()
         ]
 
-    while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3 or not midway():
-        assert time.time() < deadline and driver.poll() is None, "no runs finished in time"
-        time.sleep(0.05)
+    token = None
+    while True:
+        while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3 or not midway():
+            assert time.time() < deadline and driver.poll() is None, "no runs finished in time"
+            time.sleep(0.05)
+        # Freeze the study, then look again: a run seen midway may have ended before the
+        # freeze, and a frozen study's files do not change (they are written by renames).
+        token = token or json.loads((study_dir / "driver.json").read_text())["token"]
+        frozen = [driver.pid, *_token_pids(token)]
+        _signal(frozen, signal.SIGSTOP)
+        if midway():
+            break
+        _signal(frozen, signal.SIGCONT)
     driver.send_signal(signal.SIGKILL)
-    token = json.loads((study_dir / "driver.json").read_text())["token"]
     # Ray stops a dead driver's workers within seconds, time enough for a smoke run to end;
     # killing them too keeps runs caught midway (as when a machine is lost with the driver).
     for pid in _token_pids(token):
