@@ -61,6 +61,14 @@ def execute(study_dir: Path, runs: list[Run], recorder: Recorder) -> list[str]:
     return failed
 
 
+def _check_cpus(spec: StudySpec, cpus: float) -> None:
+    if cpus < spec.chosen.threads_per_run:
+        raise StudyError(
+            f"budgets.{spec.budget}.threads_per_run is {spec.chosen.threads_per_run}, but "
+            f"Ray has {cpus:.0f} CPUs: no run could be scheduled"
+        )
+
+
 def run_study(
     spec: StudySpec,
     *,
@@ -82,6 +90,10 @@ def run_study(
     started = time.time()
     if address is not None:
         check_address(address)  # before anything is written
+    else:
+        from hexrl.envs.backends import available_cores
+
+        _check_cpus(spec, cores or available_cores())  # a local Ray's CPUs are known: now
     study_dir = spec.resolved_dir().resolve()
     with study_lock(study_dir):
         check_spec(study_dir, spec, command or " ".join(sys.argv))
@@ -91,14 +103,13 @@ def run_study(
         check_base_configs(study_dir, plan)
         save_plan(plan_path, plan)
         resources = start_ray(study_dir, address, cores)
-        if resources.get("CPU", 0) < spec.chosen.threads_per_run:
+        try:
+            _check_cpus(spec, resources.get("CPU", 0))  # a cluster's, once joined
+        except StudyError:
             import ray
 
             ray.shutdown()
-            raise StudyError(
-                f"budgets.{spec.budget}.threads_per_run is {spec.chosen.threads_per_run}, but "
-                f"Ray has {resources.get('CPU', 0):.0f} CPUs: no run could be scheduled"
-            )
+            raise
         try:
             final_guess = _final_runs_expected(spec, plan)
             runs_total = len(plan.runs) + final_guess[0]

@@ -39,9 +39,19 @@ def stop_leftovers(study_dir: Path) -> list[int]:
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
     deadline = time.time() + 10
-    while found and time.time() < deadline and any(Path(f"/proc/{p}").exists() for p in found):
+    while found and time.time() < deadline and any(_running(p) for p in found):
         time.sleep(0.1)
     return found
+
+
+def _running(pid: int) -> bool:
+    """Whether `pid` still runs: a zombie (ended, not yet reaped by its parent) holds no
+    files and counts as gone."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rpartition(")")[2].split()[0] != "Z"  # the state, after the command's name
 
 
 def check_address(address: str) -> None:

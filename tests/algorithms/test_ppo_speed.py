@@ -102,29 +102,16 @@ def test_the_compiled_update_is_the_eager_update(make_ppo):
 
 
 @pytest.mark.slow
-def test_a_process_compiles_the_update_of_ppo_after_ppo(make_ppo):
-    # Dynamo compiles one code object at most `recompile_limit` times (8), and fullgraph makes
-    # the next an error: a study's worker trains many PPOs in one process. With the limit at 2
-    # (so that the test compiles 3 times, not 9) the third PPO is the one past it.
-    import torch._dynamo.config
-    from torch._dynamo.utils import counters
-
-    batch = _minibatch()
-    before = counters["stats"]["unique_graphs"]
-    with torch._dynamo.config.patch(recompile_limit=2):
-        for k in range(3):
-            make_ppo(compile=True, clip_epsilon=0.1 + k / 100)._update(batch.clone())
-    assert counters["stats"]["unique_graphs"] - before == 3
-
-
-@pytest.mark.slow
 def test_ppo_after_ppo_of_other_minibatch_sizes_compiles_each_as_a_fresh_process_would(make_ppo):
     # A study's worker trains PPO after PPO with the search's batch sizes. Dynamo's automatic
     # dynamic shapes would mark the minibatch dimension dynamic at the second size (it keys
     # what it saw by the code's file and line, which every PPO's copy shares), and the entropy
     # bonus's Monte Carlo draw (`randn` of that size) can't be traced with a symbolic size: the
     # closed-loop search's runs with an entropy bonus failed so. Each update is compiled for
-    # static shapes: the same graph as in a process of its own.
+    # static shapes: the same graph as in a process of its own. And Dynamo compiles one code
+    # object at most `recompile_limit` times (8; fullgraph makes the next an error): with the
+    # limit at 1, the second PPO is past it unless its update is a code object of its own.
+    import torch._dynamo.config
     from torch._dynamo.utils import counters
 
     runs = [(64, 4), (128, 4)]  # minibatches of 16 and 32 frames: the second made it dynamic
@@ -138,14 +125,15 @@ def test_ppo_after_ppo_of_other_minibatch_sizes_compiles_each_as_a_fresh_process
     torch._dynamo.reset()
     before = counters["stats"]["unique_graphs"]
     after = []
-    for frames, minibatches in runs:
-        ppo = make_ppo(
-            compile=True, entropy_coeff=0.01, frames_per_batch=frames,
-            num_minibatches=minibatches,
-        )  # fmt: skip
-        torch.manual_seed(0)
-        ppo.set_seed(0)
-        after.append(ppo.step()["ppo/policy_loss"])
+    with torch._dynamo.config.patch(recompile_limit=1):
+        for frames, minibatches in runs:
+            ppo = make_ppo(
+                compile=True, entropy_coeff=0.01, frames_per_batch=frames,
+                num_minibatches=minibatches,
+            )  # fmt: skip
+            torch.manual_seed(0)
+            ppo.set_seed(0)
+            after.append(ppo.step()["ppo/policy_loss"])
     assert after == fresh  # bitwise what each PPO computes alone
     assert counters["stats"]["unique_graphs"] - before == len(runs)
 

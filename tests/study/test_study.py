@@ -37,6 +37,14 @@ def _study(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return out
 
 
+def _refused(capsys, *args: str) -> str:
+    """`hexrl study ARGS` in this process, which must refuse it (exit code 2) before it
+    starts anything; returns its stderr."""
+    capsys.readouterr()
+    assert main(["study", *args]) == 2
+    return capsys.readouterr().err
+
+
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory) -> Path:
     """The open-loop smoke study, run once, uninterrupted."""
@@ -215,34 +223,35 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     assert len(sessions) == 2 and all(s["end"] >= s["start"] for s in sessions)
 
 
-def test_a_study_directory_holding_another_spec_is_refused(smoke):
+def test_a_study_directory_holding_another_spec_is_refused(smoke, capsys):
     before = (smoke / "spec.yaml").read_text()
-    out = _study(OPEN, "budget=smoke", "seed=1", f"study_dir={smoke}", check=False)
-    assert out.returncode == 2
-    assert f"{smoke} holds a different study (keys that differ: ['seed'])" in out.stderr
-    assert "to start anew, pass another study_dir" in out.stderr
+    err = _refused(capsys, OPEN, "budget=smoke", "seed=1", f"study_dir={smoke}")
+    assert f"{smoke} holds a different study (keys that differ: ['seed'])" in err
+    assert "to start anew, pass another study_dir" in err
     assert (smoke / "spec.yaml").read_text() == before
 
 
-def test_two_drivers_on_one_study_refuse(smoke):
-    with study_lock(smoke):
-        out = _study(OPEN, "budget=smoke", f"study_dir={smoke}", check=False)
-    assert out.returncode == 2 and f"another driver (pid {os.getpid()})" in out.stderr
+def test_two_drivers_on_one_study_refuse(smoke, capsys):
+    with study_lock(smoke):  # an flock: a second open file, even in this process, is refused
+        err = _refused(capsys, OPEN, "budget=smoke", f"study_dir={smoke}")
+    assert f"another driver (pid {os.getpid()})" in err
 
 
-def test_an_unreachable_ray_address_is_an_error_before_anything_is_written(tmp_path):
-    out = _study(
-        OPEN, f"study_dir={tmp_path / 'never'}", "--address", "ray://127.0.0.1:1", check=False
-    )
-    assert out.returncode == 2 and "cannot reach Ray at 'ray://127.0.0.1:1'" in out.stderr
-    assert not (tmp_path / "never").exists()
+def test_an_unreachable_ray_address_is_an_error_before_anything_is_written(tmp_path, capsys):
+    never = tmp_path / "never"
+    err = _refused(capsys, OPEN, f"study_dir={never}", "--address", "ray://127.0.0.1:1")
+    assert "cannot reach Ray at 'ray://127.0.0.1:1'" in err
+    assert not never.exists()
 
 
-def test_more_threads_per_run_than_ray_has_cpus_is_an_error(tmp_path):
-    args = [OPEN, f"study_dir={tmp_path / 's'}", "budgets.smoke.threads_per_run=2", "--cores", "1"]
-    out = _study(*args, check=False)
-    assert out.returncode == 2
-    assert "threads_per_run is 2, but Ray has 1 CPUs: no run could be scheduled" in out.stderr
+def test_more_threads_per_run_than_a_local_ray_has_cpus_is_an_error_before_anything(
+    tmp_path, capsys
+):
+    study_dir = tmp_path / "s"
+    args = [OPEN, f"study_dir={study_dir}", "budgets.smoke.threads_per_run=2", "--cores", "1"]
+    err = _refused(capsys, *args)
+    assert "threads_per_run is 2, but Ray has 1 CPUs: no run could be scheduled" in err
+    assert not study_dir.exists()  # nothing written, no Ray started
 
 
 def test_compare_groups_runs_by_algorithm_and_needs_common_frames(smoke, capsys):
@@ -311,18 +320,17 @@ def test_a_study_kept_as_committed_reports_the_same_bytes_and_replays(smoke, tmp
     assert "final.pt" in capsys.readouterr().out
 
 
-def test_a_report_refuses_to_drop_the_runs_results_csv_holds(smoke, tmp_path):
+def test_a_report_refuses_to_drop_the_runs_results_csv_holds(smoke, tmp_path, capsys):
     bare = tmp_path / "bare"
     bare.mkdir()
     for name in ("spec.yaml", "plan.json", "results.csv", "stats.json", "report.md"):
         shutil.copy(smoke / name, bare / name)
     before = {p.name: p.read_bytes() for p in bare.iterdir()}
-    out = subprocess.run(
-        [sys.executable, "-m", "hexrl", "report", str(bare)], capture_output=True, text=True
-    )
-    assert out.returncode == 2
-    assert "results.csv holds 16 runs whose directories have no metrics.jsonl" in out.stderr
-    assert "nothing was written" in out.stderr and "--force" in out.stderr
+    capsys.readouterr()
+    assert main(["report", str(bare)]) == 2
+    err = capsys.readouterr().err
+    assert "results.csv holds 16 runs whose directories have no metrics.jsonl" in err
+    assert "nothing was written" in err and "--force" in err
     assert {p.name: p.read_bytes() for p in bare.iterdir()} == before
     assert main(["report", str(bare), "--force"]) == 0
     assert len((bare / "results.csv").read_text().splitlines()) == 1  # told to: the header

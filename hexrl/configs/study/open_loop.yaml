@@ -98,10 +98,10 @@ budgets:
       2 epochs of 4 minibatches,
       2 sampled configs per searched algorithm. Numbers mean nothing.
     search:
-      frames: 20_000
+      frames: 13_320
       configs: {map_elites: 2, ppo: 2, random_search: 1}
       replications: {map_elites: 2, ppo: 2, random_search: 2}
-    final: {frames: 30_000, select: best, top: 1, replications: 2}
+    final: {frames: 19_980, select: best, top: 1, replications: 2}
     log_every: 13_320             # 2 generations of 20
     checkpoint_every: 10_000
     overrides:
