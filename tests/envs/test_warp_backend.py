@@ -189,12 +189,13 @@ def test_bad_arguments_are_errors_that_name_them():
         backend.load_state_dict(three)
 
 
+# No evaluation hook for MAP-Elites: its best is an elite's own episode, which `hexrl evaluate`
+# replays (a Warp episode on the CPU takes seconds; PPO's evaluation covers the hook).
 TINY_MAP_ELITES = """
 seed: 0
 total_frames: 1332
 env: {controller: open_loop, num_envs: 4, backend: warp, device: cpu}
 algorithm: {name: map_elites, hidden: [2, 2], batch_size: 4, initial_batches: 1}
-evaluation: {every: 1332}
 """
 TINY_PPO = """
 seed: 0
@@ -206,14 +207,18 @@ evaluation: {every: 256, episodes: 2}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("text", [TINY_MAP_ELITES, TINY_PPO], ids=["map_elites", "ppo"])
-def test_map_elites_and_ppo_train_on_warp_through_the_config(tmp_path, capsys, text):
+@pytest.mark.parametrize(
+    ("text", "metric"),
+    [(TINY_MAP_ELITES, "train/best_distance"), (TINY_PPO, "eval/distance")],
+    ids=["map_elites", "ppo"],
+)
+def test_map_elites_and_ppo_train_on_warp_through_the_config(tmp_path, capsys, text, metric):
     config = tmp_path / "run.yaml"
     config.write_text(text)
     assert main(["train", str(config), f"run_dir={tmp_path / 'run'}"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     frames = int(last.split()[0].replace(",", ""))
-    distance = float(last.split("eval/distance ")[1].split()[0])
+    distance = float(last.split(f"{metric} ")[1].split()[0])
     assert frames >= int(text.split("total_frames: ")[1].split()[0])
     assert abs(distance) < 5  # metres in 5 s: a real evaluation, not a sentinel
     assert main(["evaluate", str(tmp_path / "run"), "--episodes", "2"]) == 0
