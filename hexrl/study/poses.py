@@ -2,9 +2,10 @@
 for the paper's "tip-over" gait (§4.1: open-loop PPO's gaits "quite often take a form of a
 hexapod flipping over to the back and then walking upside-down").
 
-A study's report replays each finished final-phase run once (its `final.pt`, or its newest
-checkpoint) and keeps the value in the run's `result.json` (`final_up`), so later reports and
-committed studies read it instead of replaying.
+Each final-phase run replays its final policy once as it ends (its `final.pt`) and keeps the
+value in its `result.json` (`final_up`), so reports and committed studies read it instead of
+replaying; a report replays the runs that ended without one (its `final.pt`, or its newest
+checkpoint).
 """
 
 from __future__ import annotations

@@ -67,6 +67,11 @@ def execute_run(study_dir: str, run: dict[str, Any]) -> dict[str, Any]:
         "pid": os.getpid(),
         "machine": machine(),
     }
+    if planned.phase == "final":
+        from hexrl.study.poses import final_up
+
+        # Here, beside the other runs, rather than one after another in the report.
+        result["final_up"] = final_up(run_dir)
     write_atomic(result_path, lambda f: f.write(json.dumps(result, indent=1).encode()))
     return result
 
