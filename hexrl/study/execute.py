@@ -93,7 +93,7 @@ def run_study(
     else:
         from hexrl.envs.backends import available_cores
 
-        _check_cpus(spec, cores or available_cores())  # a local Ray's CPUs are known: now
+        _check_cpus(spec, cores or available_cores())  # known before a local Ray starts
     study_dir = spec.resolved_dir().resolve()
     with study_lock(study_dir):
         check_spec(study_dir, spec, command or " ".join(sys.argv))
