@@ -93,7 +93,8 @@ def run_study(
     else:
         from hexrl.envs.backends import available_cores
 
-        _check_cpus(spec, cores or available_cores())  # known before a local Ray starts
+        cores = cores or available_cores()
+        _check_cpus(spec, cores)  # a local Ray's CPUs are known before it starts
     study_dir = spec.resolved_dir().resolve()
     with study_lock(study_dir):
         check_spec(study_dir, spec, command or " ".join(sys.argv))
@@ -103,13 +104,14 @@ def run_study(
         check_base_configs(study_dir, plan)
         save_plan(plan_path, plan)
         resources = start_ray(study_dir, address, cores)
-        try:
-            _check_cpus(spec, resources.get("CPU", 0))  # a cluster's, once joined
-        except StudyError:
-            import ray
+        if address is not None:
+            try:
+                _check_cpus(spec, resources.get("CPU", 0))  # a cluster's, once joined
+            except StudyError:
+                import ray
 
-            ray.shutdown()
-            raise
+                ray.shutdown()
+                raise
         try:
             final_guess = _final_runs_expected(spec, plan)
             runs_total = len(plan.runs) + final_guess[0]

@@ -77,8 +77,8 @@ def check_address(address: str) -> None:
 
 
 def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[str, Any]:
-    """Connects to Ray at `address`, or starts a local Ray on `cores` (default: this
-    process's cores) whose processes carry this driver's token.
+    """Connects to Ray at `address`, or starts a local Ray on `cores` CPUs whose processes
+    carry this driver's token.
 
     Raises:
         StudyError: `address` can't be reached.
@@ -86,8 +86,8 @@ def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[s
     import ray
 
     if address is None:
-        from hexrl.envs.mujoco_backend import available_cores
-
+        if not cores:
+            raise ValueError(f"cores must be >= 1 for a local Ray, got {cores!r}")
         token = uuid.uuid4().hex
         info = {"pid": os.getpid(), "token": token, "address": None}
         write_atomic(study_dir / "driver.json", lambda f: f.write(json.dumps(info).encode()))
@@ -95,7 +95,7 @@ def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[s
         os.environ[TOKEN] = token  # inherited by the processes ray.init starts, and theirs
         try:
             ray.init(
-                num_cpus=cores or available_cores(),
+                num_cpus=cores,
                 include_dashboard=False,
                 log_to_driver=False,
                 configure_logging=False,

@@ -277,7 +277,7 @@ def test_report_rewrites_the_same_statistics(smoke):
 
 
 def test_a_restart_stops_the_processes_a_killed_driver_left(tmp_path):
-    from hexrl.study.local_ray import stop_leftovers
+    from hexrl.study.local_ray import _running, stop_leftovers
 
     (tmp_path / "driver.json").write_text(json.dumps({"pid": 1, "token": "t0ken"}))
     env = {**os.environ, TOKEN: "t0ken"}
@@ -285,6 +285,8 @@ def test_a_restart_stops_the_processes_a_killed_driver_left(tmp_path):
     other = subprocess.Popen(["sleep", "60"])
     try:
         assert stop_leftovers(tmp_path) == [left.pid]
+        # Killed and not yet reaped by this process (a zombie): stopped, and not waited for.
+        assert not _running(left.pid) and _running(other.pid)
         assert left.wait(timeout=10) == -signal.SIGKILL and other.poll() is None
     finally:
         other.kill()
