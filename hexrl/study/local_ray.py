@@ -16,6 +16,7 @@ from hexrl.checkpoint import write_atomic
 from hexrl.study.state import StudyError
 
 TOKEN = "HEXRL_STUDY_TOKEN"
+NICENESS = "RAY_worker_niceness"  # Ray's own setting, read by the processes it starts
 
 
 def stop_leftovers(study_dir: Path) -> list[int]:
@@ -91,8 +92,13 @@ def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[s
         token = uuid.uuid4().hex
         info = {"pid": os.getpid(), "token": token, "address": None}
         write_atomic(study_dir / "driver.json", lambda f: f.write(json.dumps(info).encode()))
-        before = os.environ.get(TOKEN)
-        os.environ[TOKEN] = token  # inherited by the processes ray.init starts, and theirs
+        # Inherited by the processes ray.init starts, and theirs. Ray runs its workers at
+        # niceness 15 by default, so that anything else on the machine starves the study's
+        # runs (a smoke study beside two busy processes on 2 cores: over 600 s, against 61 s
+        # at the driver's niceness); a RAY_worker_niceness of the user's own still wins.
+        env = {TOKEN: token, NICENESS: os.environ.get(NICENESS, "0")}
+        before = {name: os.environ.get(name) for name in env}
+        os.environ.update(env)
         try:
             ray.init(
                 num_cpus=cores,
@@ -101,10 +107,11 @@ def start_ray(study_dir: Path, address: str | None, cores: int | None) -> dict[s
                 configure_logging=False,
             )
         finally:  # the driver's own later children are not the local Ray's
-            if before is None:
-                del os.environ[TOKEN]
-            else:
-                os.environ[TOKEN] = before
+            for name, value in before.items():
+                if value is None:
+                    del os.environ[name]
+                else:
+                    os.environ[name] = value
     else:
         try:
             ray.init(address=address, log_to_driver=False, configure_logging=False)

@@ -200,6 +200,13 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
         if midway():
             break
         _signal(frozen, signal.SIGCONT)
+    # The local Ray's workers run at the driver's priority (Ray's default of niceness 15
+    # would let any other work on the machine starve the runs).
+    nice = {}
+    for pid in frozen:
+        with contextlib.suppress(ProcessLookupError):  # it ended since it was listed
+            nice[pid] = os.getpriority(os.PRIO_PROCESS, pid)
+    assert set(nice.values()) == {os.getpriority(os.PRIO_PROCESS, 0)}, nice
     driver.send_signal(signal.SIGKILL)
     # Ray stops a dead driver's workers within seconds, time enough for a smoke run to end;
     # killing them too keeps runs caught midway (as when a machine is lost with the driver).
