@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import compileall
 import functools
+import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -10,6 +13,15 @@ import torch
 import hexrl
 
 collect_ignore = ["data"]  # plugin modules the tests import under their own names
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Where bytecode is not written (PYTHONDONTWRITEBYTECODE, as on this project's CI
+    machines), every process the suite starts (about a hundred: Ray workers, notebook
+    kernels, subprocesses) would compile hexrl's sources again, some 1.2 CPU-s each: the
+    controller compiles them once, before the workers start, and every process reads them."""
+    if sys.dont_write_bytecode and not hasattr(config, "workerinput"):
+        compileall.compile_dir(Path(hexrl.__file__).parent, quiet=1)
 
 
 def random_actions(batch: int, steps: int, seed: int = 0, scale: float = 1.0) -> torch.Tensor:
