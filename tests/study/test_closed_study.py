@@ -14,9 +14,11 @@ pytestmark = pytest.mark.slow
 
 def test_the_closed_loop_smoke_study_counts_elites_above_ppos_median(tmp_path):
     study_dir = tmp_path / "closed"
-    # The final phase alone (6 runs, not 16): the open-loop smoke study covers the search.
+    # The final phase alone, one seed each (3 runs, not 16): the open-loop smoke study covers
+    # the search and the statistics across seeds.
     _study(str(SPECS / "closed_loop.yaml"), "budgets.smoke.search=null",
-           "budgets.smoke.final.select=base", f"study_dir={study_dir}")  # fmt: skip
+           "budgets.smoke.final.select=base", "budgets.smoke.final.replications=1",
+           f"study_dir={study_dir}")  # fmt: skip
     stats = json.loads((study_dir / "stats.json").read_text())
     entry = stats["phases"]["final"]["elites_above"]["map_elites>ppo"]
     assert len(entry["median"]) == len(entry["frames"]) == len(entry["threshold"])
