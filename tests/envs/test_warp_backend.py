@@ -1,9 +1,10 @@
 """The "warp" backend on the CPU: the `PhysicsBackend` contract, agreement with "mujoco", and
 training on it through the config.
 
-MuJoCo Warp compiles its kernels on first use (about a minute on 2 cores) and caches them on
-disk (`~/.cache/warp`), so only the first test of a fresh machine pays for it. The tests keep
-to a handful of worlds: on the CPU every world of a kernel runs on one core.
+MuJoCo Warp compiles its kernels on first use (one to two minutes of one core: 100 s on the
+slower of this project's machines) and caches them on disk (`~/.cache/warp`), so only the first
+test of a fresh machine pays for it. The tests keep to a handful of worlds: on the CPU every
+world of a kernel runs on one core.
 """
 
 from __future__ import annotations
@@ -189,8 +190,10 @@ def test_bad_arguments_are_errors_that_name_them():
         backend.load_state_dict(three)
 
 
-# No evaluation hook for MAP-Elites: its best is an elite's own episode, which `hexrl evaluate`
-# replays (a Warp episode on the CPU takes seconds; PPO's evaluation covers the hook).
+# A Warp episode on the CPU takes about 12 s (some 36 ms a control step, whatever the number
+# of worlds), so each case plays two batches of episodes. MAP-Elites: no evaluation hook (its
+# best is an elite's own episode), and `hexrl evaluate` replays it from the checkpoint.
+# PPO: the Evaluation hook scores its mean action (`evaluate_policy`, `hexrl evaluate`'s too).
 TINY_MAP_ELITES = """
 seed: 0
 total_frames: 1332
@@ -208,11 +211,13 @@ evaluation: {every: 256, episodes: 2}
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("text", "metric"),
-    [(TINY_MAP_ELITES, "train/best_distance"), (TINY_PPO, "eval/distance")],
+    ("text", "metric", "replay"),
+    [(TINY_MAP_ELITES, "train/best_distance", True), (TINY_PPO, "eval/distance", False)],
     ids=["map_elites", "ppo"],
 )
-def test_map_elites_and_ppo_train_on_warp_through_the_config(tmp_path, capsys, text, metric):
+def test_map_elites_and_ppo_train_on_warp_through_the_config(
+    tmp_path, capsys, text, metric, replay
+):
     config = tmp_path / "run.yaml"
     config.write_text(text)
     assert main(["train", str(config), f"run_dir={tmp_path / 'run'}"]) == 0
@@ -221,9 +226,10 @@ def test_map_elites_and_ppo_train_on_warp_through_the_config(tmp_path, capsys, t
     distance = float(last.split(f"{metric} ")[1].split()[0])
     assert frames >= int(text.split("total_frames: ")[1].split()[0])
     assert abs(distance) < 5  # metres in 5 s: a real evaluation, not a sentinel
-    assert main(["evaluate", str(tmp_path / "run"), "--episodes", "2"]) == 0
-    replayed = float(capsys.readouterr().out.splitlines()[-1].split()[2])
-    assert replayed == pytest.approx(distance, abs=1e-3)
+    if replay:
+        assert main(["evaluate", str(tmp_path / "run"), "--episodes", "2"]) == 0
+        replayed = float(capsys.readouterr().out.splitlines()[-1].split()[2])
+        assert replayed == pytest.approx(distance, abs=1e-3)
 
 
 @pytest.mark.gpu
