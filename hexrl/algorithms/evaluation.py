@@ -132,7 +132,7 @@ class Evaluator:
 
     Keeps its collector (built on first use) between calls. Callers charge
     `env.frames_per_episode` frames per episode, whether it ended early or not (hexrl's
-    choice; the paper's episodes have "a fixed amount of simulation frames").
+    choice; the paper compares rewards "for a fixed amount of simulation frames").
 
     With "Collector" and "rollout" the env's own N slots step the episodes, and each slot draws
     its reset noise once per batch: the two give bitwise the same results. With

@@ -15,7 +15,7 @@ A `TaskEnv` is a TorchRL `EnvBase` of batch `[N]` that
   its bounds are the descriptor space's (`descriptor_bounds`);
 - ends every episode by `episode_steps` control steps; an algorithm charges
   `frames_per_episode` frames per episode, whether it ended early or not (hexrl's choice:
-  the paper's episodes never end early, "a fixed amount of simulation frames");
+  the paper compares "cumulative episode reward for a fixed amount of simulation frames");
 - returns to exactly where it was with `set_state(get_state())`;
 - builds a copy of itself with another N and seed (`like`), for evaluations;
 - optionally has `settings`, its constructor's keyword arguments, so that worker processes can

@@ -7,7 +7,7 @@ seed: 0
 total_frames: 1_598_599_800   # the closed-loop budget MAP-Elites gets: (24,001 + 2) x 200 x 333
 env:
   controller: closed_loop
-  num_envs: 512               # 512 x 64 steps, staggered (below); the paper ran 1 env x 32 Ki
+  num_envs: 512               # 512 x 64 steps, staggered (below); the lab's committed run (ppo_cpp) used 1 env
   reset_noise_scale: 0.1      # the PPO code's default (ppo_cpp); the paper states no reset noise
 algorithm:
   name: ppo
