@@ -85,17 +85,24 @@ class Interrupt(Hook):
             raise KeyboardInterrupt
 
 
-@pytest.mark.parametrize("controller", ["open_loop", "closed_loop"])
+# TorchRL's Collector too: its carrier and trajectory-id counter are part of the state.
+@pytest.mark.parametrize(
+    "controller, collector",
+    [("open_loop", "auto"), ("closed_loop", "auto"), ("closed_loop", "Collector")],
+)
 def test_resume_after_an_interruption_equals_an_uninterrupted_run(
-    make_search, tmp_path, controller
+    make_search, tmp_path, controller, collector
 ):
+    def make_search_(controller):
+        return make_search(controller, collector=collector)
+
     total = 5 * FRAMES_PER_STEP
-    straight = make_search(controller)
+    straight = make_search_(controller)
     hexrl.Trainer(straight, total, seed=1).train()
 
     every = 2 * FRAMES_PER_STEP  # checkpoints at steps 2 and 4; interrupted during step 4
     first = hexrl.Trainer(
-        make_search(controller),
+        make_search_(controller),
         total,
         hooks=[Checkpoint(every), Interrupt(3)],
         seed=1,
@@ -103,7 +110,7 @@ def test_resume_after_an_interruption_equals_an_uninterrupted_run(
     )
     with pytest.raises(KeyboardInterrupt):
         first.train()
-    resumed_search = make_search(controller)
+    resumed_search = make_search_(controller)
     resumed = hexrl.Trainer.resume(
         tmp_path, algorithm=resumed_search, hooks=[Checkpoint(every), Interrupt(-1)]
     )
