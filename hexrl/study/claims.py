@@ -375,20 +375,22 @@ def overtakes(claim: Claim, ctx: Context) -> Verdict:
                 "not testable",
                 f"with n = {len(a)} and {len(b)} no Mann-Whitney p can fall below {ALPHA}.",
             )
-        rows.append((grid[i], float(np.median(a)), float(np.median(b)), u["p"]))
+        rows.append((grid[i], float(np.median(a)), float(np.median(b)), u["p"], len(a), len(b)))
     adjusted = holm([r[3] for r in rows])
     ahead = [
         "a" if p < ALPHA and ma > mb else "b" if p < ALPHA and mb > ma else "-"
-        for (_, ma, mb, _), p in zip(rows, adjusted, strict=True)
+        for (_, ma, mb, *_), p in zip(rows, adjusted, strict=True)
     ]
     cross = _crossing(grid, va["median"], vb["median"])
     text = (
-        "; ".join(
+        f"medians of `{va['metric']}` / `{vb['metric']}`, Mann-Whitney at each mark, "
+        "Holm-corrected across the marks: "
+        + "; ".join(
             f"at {f:,} frames {ctx.label(claim.a)} {ma:.3f} m vs {ctx.label(claim.b)} "
-            f"{mb:.3f} m, Holm p = {p_value(p)}"
-            for (f, ma, mb, _), p in zip(rows, adjusted, strict=True)
+            f"{mb:.3f} m (n = {na} and {nb}), p = {p_value(p)}"
+            for (f, ma, mb, _, na, nb), p in zip(rows, adjusted, strict=True)
         )
-        + f" (medians of `{va['metric']}` / `{vb['metric']}`). "
+        + ". "
         + (f"The medians cross at {cross:,} frames." if cross else "The medians do not cross.")
         + _reach(claim, grid[-1])
     )
@@ -416,7 +418,9 @@ def _crossing(grid: list[int], a: list[float | None], b: list[float | None]) -> 
 @kind("improves_longer")
 def improves_longer(claim: Claim, ctx: Context) -> Verdict:
     """`a` keeps improving over a longer horizon than `b`: each run's gain from half the final
-    horizon to the horizon, `a`'s against `b`'s by Mann-Whitney at alpha = 0.05."""
+    horizon to the horizon, `a`'s against `b`'s by Mann-Whitney at alpha = 0.05; the medians at
+    a quarter, half and all of the horizon, and the frame where they cross (if they do), beside
+    it."""
     if (missing := _missing(claim, ctx)) is not None:
         return missing
     final = ctx.phase("final")
@@ -434,18 +438,27 @@ def improves_longer(claim: Claim, ctx: Context) -> Verdict:
             ]
         )
     ga, gb = gains["a"], gains["b"]
+    va, vb = _view(ctx, "final", claim.a, claim.metric), _view(ctx, "final", claim.b, claim.metric)
     what = (
-        f"gains from {grid[half]:,} to {grid[-1]:,} frames: {ctx.label(claim.a)} median "
+        f"gains of `{va['metric']}` / `{vb['metric']}` from {grid[half]:,} to {grid[-1]:,} "
+        f"frames: {ctx.label(claim.a)} median "
         f"{number(float(np.median(ga)) if ga else None)} m, {ctx.label(claim.b)} "
         f"{number(float(np.median(gb)) if gb else None)} m (n = {len(ga)} and {len(gb)})"
     )
     u, cannot = _two_samples(claim, ctx, ga, gb, what)
     if cannot is not None:
         return cannot
+    medians = "; ".join(
+        f"at {grid[i]:,} frames {number(va['median'][i])} vs {number(vb['median'][i])} m"
+        for i in _marks(grid, (0.25, 0.5, 1.0))
+    )
+    cross = _crossing(grid, va["median"], vb["median"])
     return _decide(
         u["p"],
         float(np.median(ga) - np.median(gb)),
-        f"{what}; Mann-Whitney ({u['method']}) p = {p_value(u['p'])}.{_reach(claim, grid[-1])}",
+        f"{what}; Mann-Whitney ({u['method']}) p = {p_value(u['p'])}. The medians {medians}; "
+        + (f"they cross at {cross:,} frames." if cross else "they do not cross.")
+        + _reach(claim, grid[-1]),
     )
 
 
@@ -456,13 +469,15 @@ def fewer_drops(claim: Claim, ctx: Context) -> Verdict:
     against `b`'s, by Mann-Whitney at alpha = 0.05."""
     if (missing := _missing(claim, ctx)) is not None:
         return missing
-    counts = {}
+    counts, metrics = {}, {}
     for side in ("a", "b"):
         view = _view(ctx, "final", getattr(claim, side), claim.metric)
         counts[side] = [float(sum(f > claim.threshold for f in falls)) for falls in view["falls"]]
+        metrics[side] = view["metric"]
     ca, cb = counts["a"], counts["b"]
     what = (
-        f"drops of more than {claim.threshold:g} m between consecutive logs: "
+        f"drops of more than {claim.threshold:g} m between consecutive logs of "
+        f"`{metrics['a']}` / `{metrics['b']}` up to {ctx.phase('final')['horizon']:,} frames: "
         f"{ctx.label(claim.a)} median {number(float(np.median(ca)), 1)} per run (total "
         f"{sum(ca):g}, runs with none {sum(c == 0 for c in ca)} of {len(ca)}), "
         f"{ctx.label(claim.b)} median {number(float(np.median(cb)), 1)} (total {sum(cb):g}, none "
@@ -512,7 +527,8 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
         ctx,
         a,
         b,
-        "the per-config medians of the search",
+        f"the search's per-config medians of `{configs[claim.a]['metric']}` / "
+        f"`{configs[claim.b]['metric']}`",
         f"{marks[-1]:,} frames",
         (" Earlier: " + "; ".join(earlier) + ".") if earlier else "",
     )
@@ -542,6 +558,7 @@ def increases_with(claim: Claim, ctx: Context) -> Verdict:
             f"({len({x for x, _ in pairs})} values): too few to correlate (this budget's "
             "overrides may fix it).",
         )
+    metric = search["configs"]["algorithms"][claim.a]["metric"]
     rho, p = st.spearmanr([x for x, _ in pairs], [y for _, y in pairs])
     groups = {}
     for x, y in pairs:
@@ -552,8 +569,8 @@ def increases_with(claim: Claim, ctx: Context) -> Verdict:
     return _decide(
         float(p),
         float(rho),
-        f"Spearman rho = {rho:.2f}, p = {p_value(float(p))} over "
-        f"{len(pairs)} configs at {search['configs']['frames'][-1]:,} frames; the "
+        f"Spearman rho = {rho:.2f}, p = {p_value(float(p))} over the per-config medians of "
+        f"`{metric}` of {len(pairs)} configs at {search['configs']['frames'][-1]:,} frames; the "
         f"median of the per-config medians by {claim.param}: {by}.",
     )
 

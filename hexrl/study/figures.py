@@ -17,7 +17,7 @@ from hexrl.study.stats import VIEWS
 
 COLOURS = {"map_elites": "tab:blue", "ppo": "tab:orange", "random_search": "tab:gray"}
 VIEW_TITLES = {
-    "paper": "as the paper logs it (MAP-Elites: best found; PPO: training episodes)",
+    "paper": "the paper's measure (MAP-Elites: the archive's best; PPO: training episodes)",
     "evaluated": "re-evaluated (best elite, PPO's mean action)",
     "corrected": "corrected (every elite's median over the seeded starts; PPO's mean action)",
 }
@@ -27,9 +27,12 @@ def _colour(name: str) -> str:
     return COLOURS.get(name, "tab:green")
 
 
-def curves(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final") -> Figure:
+def curves(
+    stats: dict[str, Any], labels: dict[str, str], *, quantity: str, phase: str = "final"
+) -> Figure:
     """Median (line) and inter-quartile range (band) of each algorithm against frames, one
-    panel per view (the paper's Fig. 1 left)."""
+    panel per view (the paper's Fig. 1 left); `quantity` labels the values' axis (e.g.
+    "distance (m)")."""
     algorithms = stats["phases"][phase]["algorithms"]
     views = [v for v in VIEWS if any(v in a["views"] for a in algorithms.values())]
     fig = Figure(figsize=(6.0 * len(views), 4.2), layout="constrained")
@@ -41,7 +44,7 @@ def curves(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final
             v = entry["views"][view]
             _band(ax, v, _colour(name), f"{labels[name]} ({v['metric']}, n={max(v['n'])})")
         ax.set_xlabel("frames (millions)")
-        ax.set_ylabel("distance walked in 5 s (m)")
+        ax.set_ylabel(f"{quantity} per episode")
         ax.set_title(VIEW_TITLES[view], fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
@@ -106,7 +109,9 @@ def search_boxes(stats: dict[str, Any], labels: dict[str, str]) -> Figure | None
     return fig
 
 
-def profile(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "final") -> Figure:
+def profile(
+    stats: dict[str, Any], labels: dict[str, str], *, quantity: str, phase: str = "final"
+) -> Figure:
     """Performance profiles (rliable's): the fraction of each algorithm's runs whose paper
     metric ends above each distance, with its 95% bootstrap band."""
     data = stats["phases"][phase]["profile"]
@@ -131,9 +136,7 @@ def profile(stats: dict[str, Any], labels: dict[str, str], *, phase: str = "fina
             lw=0,
             step="post",
         )
-    ax.set_xlabel(
-        f"distance walked in 5 s at {stats['phases'][phase]['horizon'] / 1e6:g}M frames (m)"
-    )
+    ax.set_xlabel(f"{quantity} per episode at {stats['phases'][phase]['horizon'] / 1e6:g}M frames")
     ax.set_ylabel("fraction of runs above")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)

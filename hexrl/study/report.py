@@ -14,13 +14,17 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
 from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value
 from hexrl.study.plan import Plan
-from hexrl.study.results import RunRecord, read_study, write_results_csv
+from hexrl.study.results import ARCHIVE_METRICS, RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
-from hexrl.study.stats import study_stats
+from hexrl.study.stats import mann_whitney, study_stats
+
+SEARCH_ROWS = 20  # the search configs a report's tables list per algorithm, best first
 
 
 def write_all(
@@ -50,14 +54,15 @@ def write_all(
     labels = {name: spec.label(name) for name in spec.algorithms}
     out = study_dir / "figures"
     made: dict[str, str] = {}
+    quantity = spec.quantity()
     if "final" in stats["phases"]:
-        figures.save(figures.curves(stats, labels), out / "curves")
+        figures.save(figures.curves(stats, labels, quantity=quantity), out / "curves")
         made["curves"] = "figures/curves.png"
         fig = figures.elites_above(stats, labels)
         if fig is not None:
             figures.save(fig, out / "elites_above")
             made["elites"] = "figures/elites_above.png"
-        figures.save(figures.profile(stats, labels), out / "profile")
+        figures.save(figures.profile(stats, labels, quantity=quantity), out / "profile")
         made["profile"] = "figures/profile.png"
         archive = median_archive_figure(spec, stats, records, study_dir)
         if archive is not None:
@@ -246,13 +251,15 @@ def render(
             "elites": "Elites in each archive above the other algorithm's median, median and "
             "IQR across runs (the paper's Fig. 1 right).",
             "archive": "The archive of the median MAP-Elites run (the paper's Fig. 2 right).",
-            "search": "Per-config medians of the search at a quarter, half and all of its "
-            "horizon (the paper's Fig. 2 left).",
+            "search": "Per-config medians of the search at "
+            + _marks_text(stats)
+            + "; the paper's Fig. 2 left.",
             "profile": "Performance profiles at the final horizon: the fraction of runs above "
             "each distance, with 95% bootstrap bands (rliable's; not in the paper).",
         }
         for key, path in made.items():
             lines += [f"![{key}]({path})", "", captions[key], ""]
+    lines += _corrected_lines(spec, stats, records, study_dir)
     lines += _table1(spec, stats, labels, records, study_dir)
     lines += _search_lines(stats, labels)
     lines += _environment_lines(spec, records)
@@ -316,6 +323,127 @@ def _budget_lines(spec: StudySpec, records: list[RunRecord], study_dir: Path) ->
             f"(median of {len(fps)}; range {fps[0]:,.0f}-{fps[-1]:,.0f})."
         )
     return [*lines, ""]
+
+
+def _corrected_lines(
+    spec: StudySpec, stats: dict[str, Any], records: list[RunRecord], study_dir: Path
+) -> list[str]:
+    """The Reevaluation hook's archives against the archives as logged, at the final horizon:
+    elites, QD scores and their loss at the runs' QD offset and, where an elite scores below
+    it, at one offset below every logged elite of the study; and the frames the hook
+    simulated."""
+    final = stats["phases"].get("final")
+    if final is None:
+        return []
+    horizon = final["horizon"]
+    found = {}
+    for name, entry in final["algorithms"].items():
+        runs = [
+            r
+            for r in records
+            if r.run.phase == "final"
+            and r.run.algorithm == name
+            and r.run.config_id == entry["config_id"]
+            and r.result is not None
+            and "corrected/qd_score" in r.series
+        ]
+        if runs:
+            found[name] = runs
+    if not found:
+        return []
+    offsets = {
+        float(_resolved_config(study_dir / r.run.run_dir / "config.yaml").algorithm.qd_offset)
+        for runs in found.values()
+        for r in runs
+    }
+    lowest = min(
+        (
+            float(e[-1])
+            for runs in found.values()
+            for r in runs
+            if (e := r.elites_at(horizon)) is not None and len(e)
+        ),
+        default=min(offsets),
+    )
+    unit = spec.fitness(next(iter(found)))[1]
+    unit = f" {unit}" if unit else ""
+    # an offset a metre or more below the study's lowest logged elite, so that the corrected
+    # archives' medians stay above it too
+    anchor = math.floor(lowest) - 1.0
+    rows = []
+    losses = {}
+    for name, runs in found.items():
+        at = {key: [r.value_at(key, horizon) for r in runs] for key in ARCHIVE_METRICS}
+        # sum(f - o) over n elites is n (mean - o): the score at any offset, from the logged
+        # count and mean, for the logged and the corrected archive alike
+        qd = {
+            side: [
+                n * (m - anchor)
+                for n, m in zip(at[f"{side}/num_elites"], at[f"{side}/mean_fitness"], strict=True)
+            ]
+            for side in ("archive", "corrected")
+        }
+        loss = [100 * (1 - c / a) for a, c in zip(qd["archive"], qd["corrected"], strict=True)]
+        losses[name] = loss
+        frames = [
+            float(values[at_ <= horizon].sum())
+            for r in runs
+            for at_, values in [r.series.get("corrected/frames", (np.zeros(0), np.zeros(0)))]
+        ]
+        rows.append(
+            f"| {spec.label(name)} | {len(runs)} | {_median(at['archive/num_elites'], 0)} → "
+            f"{_median(at['corrected/num_elites'], 0)} | {_median(at['archive/qd_score'], 1)} → "
+            f"{_median(at['corrected/qd_score'], 1)}, "
+            f"{_median(at['corrected/qd_score_loss'], 1)}% | {_median(qd['archive'], 1)} → "
+            f"{_median(qd['corrected'], 1)}, {_median(loss, 1)}% | {_median(frames, 0)} |"
+        )
+    runs_offset = ", ".join(f"{o:g}" for o in sorted(offsets))
+    return [
+        "## Corrected archives",
+        "",
+        f"At {horizon:,} frames, medians over runs: the archive as logged → the Reevaluation "
+        "hook's corrected archive (every elite at its median fitness and descriptor over the "
+        "seeded starts); QD scores with their loss, the percent of the logged score the "
+        "correction takes away.",
+        "",
+        f"| algorithm | n | elites | QD score, loss (offset {runs_offset}{unit}, the runs') | "
+        f"QD score, loss (offset {anchor:g}{unit}) | re-evaluation frames per run |",
+        "|---|---:|---|---|---|---:|",
+        *rows,
+        "",
+        f"The lowest elite of the logged archives is {lowest:.2f}{unit}"
+        + (
+            f", below the runs' offset: there an elite lowers the QD score, so the scores at "
+            f"{anchor:g}{unit}, below every logged elite, are the ones to compare."
+            if lowest < min(offsets)
+            else ", above the runs' offset."
+        )
+        + " Re-evaluation frames are not charged to the training budget."
+        + _loss_test(spec, losses, anchor, unit),
+        "",
+    ]
+
+
+def _loss_test(spec: StudySpec, losses: dict[str, list[float]], anchor: float, unit: str) -> str:
+    """Two archives' per-run losses at the anchor, compared by a two-sided U test."""
+    if len(losses) != 2:
+        return ""
+    (a, loss_a), (b, loss_b) = losses.items()
+    test = mann_whitney(loss_a, loss_b)
+    if not math.isfinite(test["p"]):
+        return ""
+    found = "they differ" if test["p"] < ALPHA else "no difference shown"
+    return (
+        f" The losses at {anchor:g}{unit}, {spec.label(a)} against {spec.label(b)}: medians "
+        f"{_median(loss_a, 1)}% and {_median(loss_b, 1)}% (n = {test['n_a']} and "
+        f"{test['n_b']}); Mann-Whitney ({test['method']}) p = {p_value(test['p'])}, {found} "
+        f"at alpha = {ALPHA:g}."
+    )
+
+
+def _median(values: list[float], digits: int) -> str:
+    finite = [v for v in values if math.isfinite(v)]
+    return f"{float(np.median(finite)):,.{digits}f}" if finite else "-"
 
 
 def _driver_sessions(study_dir: Path) -> list[tuple[float, float]]:
@@ -416,6 +544,20 @@ def _values(config: Any, keys: list[str]) -> str:
     return ", ".join(f"`{k}` = {_value(OmegaConf.select(config, k))}" for k in keys)
 
 
+def _marks_text(stats: dict[str, Any]) -> str:
+    """The search's marks, as the figure's caption names them: the logged frames nearest a
+    quarter, half and all of its horizon (fewer where the log grid is coarse)."""
+    search = stats["phases"].get("search")
+    if search is None:
+        return ""
+    marks = [f"{f:,}" for f in search["configs"]["frames"]]
+    listed = ", ".join(marks[:-1]) + " and " + marks[-1] if len(marks) > 1 else marks[0]
+    coarse = "" if len(marks) == 3 else f" ({len(marks)} distinct on this log grid)"
+    return (
+        f"{listed} frames, the logged frames nearest a quarter, half and all of its horizon{coarse}"
+    )
+
+
 def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
     search = stats["phases"].get("search")
     if search is None:
@@ -434,15 +576,20 @@ def _search_lines(stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
     ]
     for name, entry in search["configs"]["algorithms"].items():
         configs = sorted(entry["configs"], key=lambda c: -(c["medians"][-1] or -math.inf))
+        shown = (
+            ""
+            if len(configs) <= SEARCH_ROWS
+            else f"; the best {SEARCH_ROWS} shown, stats.json holds every one"
+        )
         lines += [
-            f"**{labels[name]}** (`{entry['metric']}`, {len(configs)} configs):",
+            f"**{labels[name]}** (`{entry['metric']}`, {len(configs)} configs{shown}):",
             "",
             "| config | values | "
             + " | ".join(f"{f:,}" for f in search["configs"]["frames"])
             + " |",
             "|---|---|" + "---:|" * len(search["configs"]["frames"]),
         ]
-        for c in configs[:10]:
+        for c in configs[:SEARCH_ROWS]:
             values = ", ".join(f"{k}={_value(v)}" for k, v in c["params"].items()) or "(base)"
             lines.append(
                 f"| {c['config_id']} | {values} | "

@@ -22,10 +22,13 @@ from hexrl.study.spec import StudySpec
 
 ARCHIVE_METRICS = (
     "archive/num_elites",
+    "archive/mean_fitness",
     "archive/qd_score",
     "corrected/num_elites",
+    "corrected/mean_fitness",
     "corrected/qd_score",
     "corrected/qd_score_loss",
+    "corrected/frames",
 )
 """Archive metrics copied into `results.csv` where a run logs them (`tracked_metrics`)."""
 COLUMNS = ("phase", "algorithm", "config_id", "overrides", "seed", "frames", "metric", "value")

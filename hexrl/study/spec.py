@@ -253,6 +253,12 @@ class StudySpec:
         `fitness_key` and `fitness_unit`; a Gymnasium env's "return" and "")."""
         return _fitness(str(self.base_config(algorithm)))
 
+    def quantity(self) -> str:
+        """What the study's values are, with their unit, as figures label them (the first
+        algorithm's fitness: "distance (m)" for the robots)."""
+        fitness, unit = self.fitness(next(iter(self.algorithms)))
+        return f"{fitness} ({unit})" if unit else fitness
+
     def registered(self, algorithm: str) -> str:
         """The registered algorithm an entry runs (its `algorithm`, else its key)."""
         return self.algorithms[algorithm].algorithm or algorithm

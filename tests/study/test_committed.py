@@ -7,6 +7,7 @@ command that started it."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -78,3 +79,51 @@ def test_each_final_pose_is_replayed_once_and_a_run_without_a_policy_is_left_out
     assert "final_up" not in json.loads((ppo / "seed1" / "result.json").read_text())
     stats = json.loads((copy / "stats.json").read_text())
     assert stats["phases"]["final"]["algorithms"]["ppo"]["final_up"][1] is None
+
+
+def test_a_corrected_archives_score_follows_from_its_count_and_mean_at_any_offset():
+    """The report's "Corrected archives" re-anchor QD scores with sum(f - o) = n (mean - o): on
+    every logged line of the committed UQD study, the logged and the corrected archive alike."""
+    study = RESULTS / "closed_loop_uqd_laptop"
+    checked = 0
+    for path in sorted(study.glob("final/map_elites*/*/seed*/metrics.jsonl")):
+        config = yaml.safe_load((path.parent / "config.yaml").read_text())
+        offset = float(config["algorithm"]["qd_offset"])
+        for line in path.read_text().splitlines():
+            row = json.loads(line)
+            if "corrected/qd_score" not in row:
+                continue
+            for side in ("archive", "corrected"):
+                n, mean = row[f"{side}/num_elites"], row[f"{side}/mean_fitness"]
+                assert n * (mean - offset) == pytest.approx(row[f"{side}/qd_score"], rel=1e-6)
+            loss = 100 * (1 - row["corrected/qd_score"] / row["archive/qd_score"])
+            assert loss == pytest.approx(row["corrected/qd_score_loss"], rel=1e-6)
+            checked += 1
+    assert checked >= 20  # two MAP-Elites variants, 10 seeds each
+
+
+def test_the_uqd_report_compares_the_losses_below_every_elite():
+    """The report's anchor lies below every logged elite, and its p is the exact U test of the
+    per-run losses recomputed here from each run's last logged line."""
+    from scipy.stats import mannwhitneyu
+
+    study = RESULTS / "closed_loop_uqd_laptop"
+    report = (study / "report.md").read_text()
+    anchor = float(re.search(r"QD score, loss \(offset (-?[\d.]+) m\)", report)[1])
+    losses = {}
+    for variant in ("map_elites", "map_elites_sampling"):
+        losses[variant] = []
+        for path in sorted(study.glob(f"final/{variant}/base/seed*/metrics.jsonl")):
+            row = [json.loads(x) for x in path.read_text().splitlines() if "corrected/qd" in x][-1]
+            score = {s: row[f"{s}/num_elites"] * (row[f"{s}/mean_fitness"] - anchor)
+                     for s in ("archive", "corrected")}  # fmt: skip
+            losses[variant].append(100 * (1 - score["corrected"] / score["archive"]))
+        lowest = min(
+            json.loads(line)["fitness"][-1]
+            for path in study.glob(f"final/{variant}/base/seed*/elites.jsonl")
+            for line in path.read_text().splitlines()[-1:]
+        )
+        assert anchor < lowest
+    assert [len(v) for v in losses.values()] == [10, 10]
+    p = mannwhitneyu(*losses.values(), alternative="two-sided", method="exact").pvalue
+    assert f"Mann-Whitney (exact) p = {p:.2g}," in report

@@ -243,8 +243,9 @@ def test_metrics_a_spec_leaves_out_come_from_the_env_and_the_algorithm(tmp_path)
     assert spec.algorithms["ppo"].metrics.paper == "train/distance_mean"
     assert tracked_metrics(spec) == {
         "train/best_distance", "train/distance_mean", "eval/distance",
-        "archive/num_elites", "archive/qd_score",
-        "corrected/num_elites", "corrected/qd_score", "corrected/qd_score_loss",
+        "archive/num_elites", "archive/mean_fitness", "archive/qd_score",
+        "corrected/num_elites", "corrected/mean_fitness", "corrected/qd_score",
+        "corrected/qd_score_loss", "corrected/frames",
     }  # fmt: skip
 
 
