@@ -62,6 +62,37 @@ def test_an_open_loop_map_elites_run_replays_its_best_distance(study, capsys):
     assert distance == pytest.approx(result["metrics"]["train/best_distance"], abs=5e-4)
 
 
+@pytest.mark.slow
+def test_a_committed_run_exports_and_renders_from_what_it_keeps(tmp_path, capsys):
+    """`hexrl export` and `hexrl render` replay a committed run from its final.pt alone (no
+    checkpoints), and write nothing into the committed directory."""
+    import imageio.v3 as iio
+
+    import hexrl
+    from hexrl.render import load_policy_file, record_episodes
+
+    study = OPEN_LOOP[0]
+    plan = json.loads((study / "plan.json").read_text())
+    run = next(r for r in plan["runs"] if r["phase"] == "final" and r["algorithm"] == "map_elites")
+    run_dir = study / run["run_dir"]
+    before = {p: p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+    assert not (run_dir / "checkpoints").exists()
+    assert main(["export", str(run_dir), "-o", str(tmp_path / "policy.pt")]) == 0
+    policy, drives = load_policy_file(tmp_path / "policy.pt")
+    assert drives == {"robot": "hexapod", "controller": "open_loop"}
+    env = hexrl.make_env("hexapod", controller="open_loop", num_envs=1, num_threads=1)
+    walked = float(record_episodes(env, policy).distance[0, -1])
+    result = json.loads((run_dir / "result.json").read_text())
+    assert walked == pytest.approx(result["metrics"]["train/best_distance"], abs=1e-6)
+    out = tmp_path / "gait.gif"
+    assert main(["render", str(run_dir), "--out", str(out), "--width", "64", "--height", "48"]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == str(out)
+    video = iio.imread(out, extension=".gif")
+    assert video.shape == (333 // 2 + 1, 48, 64, 3) and all(f.std() > 5 for f in video)
+    after = {p: p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+    assert after == before
+
+
 def test_each_final_pose_is_replayed_once_and_a_run_without_a_policy_is_left_out(tmp_path):
     study = next(s for s in STUDIES if s.name == "closed_loop_laptop")
     copy = Path(shutil.copytree(study, tmp_path / study.name))
