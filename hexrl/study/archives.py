@@ -1,4 +1,5 @@
-"""A study's archives read back from its run directories."""
+"""A study's archives read back from its run directories: the median run's archive, and the
+archives as logged against the Reevaluation hook's corrected ones."""
 
 from __future__ import annotations
 
@@ -6,8 +7,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import yaml
+
 from hexrl.algorithms.archive import GridArchive
-from hexrl.study.results import RunRecord
+from hexrl.study.results import ARCHIVE_METRICS, RunRecord
+from hexrl.study.stats import mann_whitney
 
 
 def median_archive(
@@ -54,3 +59,90 @@ def median_archive(
             {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in state.items()}
         )
     return archive, median
+
+
+def corrected_archives(
+    stats: dict[str, Any], records: list[RunRecord], study_dir: Path
+) -> dict[str, Any] | None:
+    """The final phase's archives as logged against the Reevaluation hook's corrected ones, at
+    the horizon, for each algorithm whose selected runs logged `corrected/qd_score`; None
+    without any.
+
+    Returns `horizon`; `offsets`, the runs' `qd_offset`s; `lowest`, the lowest logged elite;
+    `anchor`, an offset a unit or more below it; per algorithm (`algorithms`), per run in
+    seed order: each of `ARCHIVE_METRICS` (`values`), both QD scores at the anchor
+    (`anchored`), the correction's loss there in percent (`loss`) and the frames the hook
+    simulated (`frames`); and `test`, the U test of two algorithms' losses (None unless
+    exactly two)."""
+    final = stats["phases"].get("final")
+    if final is None:
+        return None
+    horizon = final["horizon"]
+    found = {}
+    for name, entry in final["algorithms"].items():
+        runs = [
+            r
+            for r in records
+            if r.run.phase == "final"
+            and r.run.algorithm == name
+            and r.run.config_id == entry["config_id"]
+            and r.result is not None
+            and "corrected/qd_score" in r.series
+        ]
+        if runs:
+            found[name] = sorted(runs, key=lambda r: r.run.seed)
+    if not found:
+        return None
+    offsets = sorted(
+        {_qd_offset(study_dir / r.run.run_dir) for runs in found.values() for r in runs}
+    )
+    lowest = min(
+        (
+            float(e[-1])
+            for runs in found.values()
+            for r in runs
+            if (e := r.elites_at(horizon)) is not None and len(e)
+        ),
+        default=offsets[0],
+    )
+    # below the lowest logged elite, where every elite adds to the score; a unit lower, so
+    # that the corrected archives' medians stay above it too
+    anchor = math.floor(lowest) - 1.0
+    algorithms = {}
+    for name, runs in found.items():
+        values = {key: [r.value_at(key, horizon) for r in runs] for key in ARCHIVE_METRICS}
+        # sum(f - o) over n elites is n (mean - o): the score at any offset, from the logged
+        # count and mean, for the logged and the corrected archive alike
+        anchored = {
+            side: [
+                n * (m - anchor)
+                for n, m in zip(
+                    values[f"{side}/num_elites"], values[f"{side}/mean_fitness"], strict=True
+                )
+            ]
+            for side in ("archive", "corrected")
+        }
+        loss = [
+            100 * (1 - c / a)
+            for a, c in zip(anchored["archive"], anchored["corrected"], strict=True)
+        ]
+        frames = [
+            float(logged[at <= horizon].sum())
+            for r in runs
+            for at, logged in [r.series.get("corrected/frames", (np.zeros(0), np.zeros(0)))]
+        ]
+        algorithms[name] = {"values": values, "anchored": anchored, "loss": loss, "frames": frames}
+    losses = [a["loss"] for a in algorithms.values()]
+    return {
+        "horizon": horizon,
+        "offsets": offsets,
+        "lowest": lowest,
+        "anchor": anchor,
+        "algorithms": algorithms,
+        "test": mann_whitney(*losses) if len(losses) == 2 else None,
+    }
+
+
+def _qd_offset(run_dir: Path) -> float:
+    """The `qd_offset` a run's archive scored against (its resolved config.yaml)."""
+    return float(yaml.safe_load((run_dir / "config.yaml").read_text())["algorithm"]["qd_offset"])

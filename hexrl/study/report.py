@@ -20,9 +20,9 @@ from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
 from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value
 from hexrl.study.plan import Plan
-from hexrl.study.results import ARCHIVE_METRICS, RunRecord, read_study, write_results_csv
+from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
-from hexrl.study.stats import mann_whitney, study_stats
+from hexrl.study.stats import study_stats
 
 SEARCH_ROWS = 20  # the search configs a report's tables list per algorithm, best first
 
@@ -328,82 +328,34 @@ def _budget_lines(spec: StudySpec, records: list[RunRecord], study_dir: Path) ->
 def _corrected_lines(
     spec: StudySpec, stats: dict[str, Any], records: list[RunRecord], study_dir: Path
 ) -> list[str]:
-    """The Reevaluation hook's archives against the archives as logged, at the final horizon:
-    elites, QD scores and their loss at the runs' QD offset and, where an elite scores below
-    it, at one offset below every logged elite of the study; and the frames the hook
-    simulated."""
-    final = stats["phases"].get("final")
-    if final is None:
+    """The archives as logged against the Reevaluation hook's corrected ones
+    (`archives.corrected_archives`): medians over runs, and the test of their losses."""
+    from hexrl.study.archives import corrected_archives
+
+    found = corrected_archives(stats, records, study_dir)
+    if found is None:
         return []
-    horizon = final["horizon"]
-    found = {}
-    for name, entry in final["algorithms"].items():
-        runs = [
-            r
-            for r in records
-            if r.run.phase == "final"
-            and r.run.algorithm == name
-            and r.run.config_id == entry["config_id"]
-            and r.result is not None
-            and "corrected/qd_score" in r.series
-        ]
-        if runs:
-            found[name] = runs
-    if not found:
-        return []
-    offsets = {
-        float(_resolved_config(study_dir / r.run.run_dir / "config.yaml").algorithm.qd_offset)
-        for runs in found.values()
-        for r in runs
-    }
-    lowest = min(
-        (
-            float(e[-1])
-            for runs in found.values()
-            for r in runs
-            if (e := r.elites_at(horizon)) is not None and len(e)
-        ),
-        default=min(offsets),
-    )
-    unit = spec.fitness(next(iter(found)))[1]
+    unit = spec.fitness(next(iter(found["algorithms"])))[1]
     unit = f" {unit}" if unit else ""
-    # an offset a metre or more below the study's lowest logged elite, so that the corrected
-    # archives' medians stay above it too
-    anchor = math.floor(lowest) - 1.0
+    anchor, lowest, offsets = found["anchor"], found["lowest"], found["offsets"]
     rows = []
-    losses = {}
-    for name, runs in found.items():
-        at = {key: [r.value_at(key, horizon) for r in runs] for key in ARCHIVE_METRICS}
-        # sum(f - o) over n elites is n (mean - o): the score at any offset, from the logged
-        # count and mean, for the logged and the corrected archive alike
-        qd = {
-            side: [
-                n * (m - anchor)
-                for n, m in zip(at[f"{side}/num_elites"], at[f"{side}/mean_fitness"], strict=True)
-            ]
-            for side in ("archive", "corrected")
-        }
-        loss = [100 * (1 - c / a) for a, c in zip(qd["archive"], qd["corrected"], strict=True)]
-        losses[name] = loss
-        frames = [
-            float(values[at_ <= horizon].sum())
-            for r in runs
-            for at_, values in [r.series.get("corrected/frames", (np.zeros(0), np.zeros(0)))]
-        ]
+    for name, entry in found["algorithms"].items():
+        at, anchored = entry["values"], entry["anchored"]
         rows.append(
-            f"| {spec.label(name)} | {len(runs)} | {_median(at['archive/num_elites'], 0)} → "
-            f"{_median(at['corrected/num_elites'], 0)} | {_median(at['archive/qd_score'], 1)} → "
-            f"{_median(at['corrected/qd_score'], 1)}, "
-            f"{_median(at['corrected/qd_score_loss'], 1)}% | {_median(qd['archive'], 1)} → "
-            f"{_median(qd['corrected'], 1)}, {_median(loss, 1)}% | {_median(frames, 0)} |"
+            f"| {spec.label(name)} | {len(entry['loss'])} | "
+            f"{_median(at['archive/num_elites'], 0)} → {_median(at['corrected/num_elites'], 0)} | "
+            f"{_median(at['archive/qd_score'], 1)} → {_median(at['corrected/qd_score'], 1)}, "
+            f"{_median(at['corrected/qd_score_loss'], 1)}% | {_median(anchored['archive'], 1)} → "
+            f"{_median(anchored['corrected'], 1)}, {_median(entry['loss'], 1)}% | "
+            f"{_median(entry['frames'], 0)} |"
         )
-    runs_offset = ", ".join(f"{o:g}" for o in sorted(offsets))
+    runs_offset = ", ".join(f"{o:g}" for o in offsets)
     return [
         "## Corrected archives",
         "",
-        f"At {horizon:,} frames, medians over runs: the archive as logged → the Reevaluation "
-        "hook's corrected archive (every elite at its median fitness and descriptor over the "
-        "seeded starts); QD scores with their loss, the percent of the logged score the "
+        f"At {found['horizon']:,} frames, medians over runs: the archive as logged → the "
+        "Reevaluation hook's corrected archive (every elite at its median fitness and descriptor "
+        "over the seeded starts); QD scores with their loss, the percent of the logged score the "
         "correction takes away.",
         "",
         f"| algorithm | n | elites | QD score, loss (offset {runs_offset}{unit}, the runs') | "
@@ -415,29 +367,26 @@ def _corrected_lines(
         + (
             f", below the runs' offset: there an elite lowers the QD score, so the scores at "
             f"{anchor:g}{unit}, below every logged elite, are the ones to compare."
-            if lowest < min(offsets)
+            if lowest < offsets[0]
             else ", above the runs' offset."
         )
         + " Re-evaluation frames are not charged to the training budget."
-        + _loss_test(spec, losses, anchor, unit),
+        + _loss_test(spec, found, unit),
         "",
     ]
 
 
-def _loss_test(spec: StudySpec, losses: dict[str, list[float]], anchor: float, unit: str) -> str:
-    """Two archives' per-run losses at the anchor, compared by a two-sided U test."""
-    if len(losses) != 2:
+def _loss_test(spec: StudySpec, found: dict[str, Any], unit: str) -> str:
+    test = found["test"]
+    if test is None or not math.isfinite(test["p"]):
         return ""
-    (a, loss_a), (b, loss_b) = losses.items()
-    test = mann_whitney(loss_a, loss_b)
-    if not math.isfinite(test["p"]):
-        return ""
-    found = "they differ" if test["p"] < ALPHA else "no difference shown"
+    (a, entry_a), (b, entry_b) = found["algorithms"].items()
+    verdict = "they differ" if test["p"] < ALPHA else "no difference shown"
     return (
-        f" The losses at {anchor:g}{unit}, {spec.label(a)} against {spec.label(b)}: medians "
-        f"{_median(loss_a, 1)}% and {_median(loss_b, 1)}% (n = {test['n_a']} and "
-        f"{test['n_b']}); Mann-Whitney ({test['method']}) p = {p_value(test['p'])}, {found} "
-        f"at alpha = {ALPHA:g}."
+        f" The losses at {found['anchor']:g}{unit}, {spec.label(a)} against {spec.label(b)}: "
+        f"medians {_median(entry_a['loss'], 1)}% and {_median(entry_b['loss'], 1)}% (n = "
+        f"{test['n_a']} and {test['n_b']}); Mann-Whitney ({test['method']}) p = "
+        f"{p_value(test['p'])}, {verdict} at alpha = {ALPHA:g}."
     )
 
 
