@@ -93,6 +93,38 @@ def test_a_committed_run_exports_and_renders_from_what_it_keeps(tmp_path, capsys
     assert after == before
 
 
+SEARCHED = [s for s in STUDIES if s.name.endswith("_search")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("study", SEARCHED, ids=lambda p: p.name)
+def test_a_committed_map_elites_run_reruns_to_its_logged_bits_on_this_cpu(study, tmp_path):
+    """A committed run's config.yaml, trained again here for its random start and its first
+    generation of offspring, logs every committed value bitwise (the search studies were
+    recorded on an AVX2-only AMD EPYC: the test checks their bits travel to this CPU)."""
+    plan = json.loads((study / "plan.json").read_text())
+    run = next(r for r in plan["runs"] if r["phase"] == "final" and r["algorithm"] == "map_elites")
+    run_dir = study / run["run_dir"]
+    recorded_on = json.loads((run_dir / "result.json").read_text())["machine"]["torch_capability"]
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    first = config["algorithm"]["initial_batches"] * config["algorithm"]["batch_size"] * 333
+    frames = first + config["algorithm"]["batch_size"] * 333  # the random start, one generation
+    argv = [str(run_dir / "config.yaml"), f"total_frames={frames}", f"run_dir={tmp_path / 'run'}"]
+    assert main(["train", *argv, "log.tensorboard=false"]) == 0
+
+    def lines(path: Path) -> list[dict]:
+        return [json.loads(line) for line in path.read_text().splitlines()]
+
+    committed = [r for r in lines(run_dir / "metrics.jsonl") if r["frames"] <= frames]
+    rerun = lines(tmp_path / "run" / "metrics.jsonl")
+    assert [r["frames"] for r in committed] == [r["frames"] for r in rerun] == [first, frames]
+    for was, now in zip(committed, rerun, strict=True):
+        logged = {k: v for k, v in was.items() if not k.startswith("time/")}
+        assert {k: now.get(k) for k in logged} == logged, f"recorded on {recorded_on}"
+    elites = lines(run_dir / "elites.jsonl")[0]
+    assert lines(tmp_path / "run" / "elites.jsonl")[0] == elites
+
+
 def test_each_final_pose_is_replayed_once_and_a_run_without_a_policy_is_left_out(tmp_path):
     study = next(s for s in STUDIES if s.name == "closed_loop_laptop")
     copy = Path(shutil.copytree(study, tmp_path / study.name))
