@@ -125,6 +125,24 @@ def test_a_committed_map_elites_run_reruns_to_its_logged_bits_on_this_cpu(study,
     assert lines(tmp_path / "run" / "elites.jsonl")[0] == elites
 
 
+def test_hexrl_compare_on_a_committed_study_agrees_with_its_stats(capsys):
+    """`hexrl compare` of a committed study's final runs, from their metrics files alone, gives
+    the medians and U test its stats.json holds."""
+    study = next(s for s in STUDIES if s.name == "open_loop_laptop")
+    final = json.loads((study / "stats.json").read_text())["phases"]["final"]
+    test = next(t for t in final["tests"] if (t["a"], t["b"]) == ("map_elites", "ppo"))
+    runs = sorted(str(p) for p in study.glob("final/map_elites/*/seed*"))
+    runs += sorted(str(p) for p in study.glob("final/ppo/*/seed*"))
+    assert main(["compare", *runs]) == 0
+    out = capsys.readouterr().out
+    for name in ("map_elites", "ppo"):
+        view = final["algorithms"][name]["views"]["paper"]
+        row = next(line.split() for line in out.splitlines() if line.startswith(name + " "))
+        assert row[1:4] == [view["metric"], "10", f"{view['median'][-1]:.3f}"]
+    u = test["mann_whitney"]
+    assert f"Mann-Whitney U={u['u']:.1f} p={u['p']:.3g}" in out
+
+
 def test_each_final_pose_is_replayed_once_and_a_run_without_a_policy_is_left_out(tmp_path):
     study = next(s for s in STUDIES if s.name == "closed_loop_laptop")
     copy = Path(shutil.copytree(study, tmp_path / study.name))
