@@ -59,7 +59,7 @@ class EnvConfig:
     "mujoco", "cuda" for "warp")."""
     reset_noise_scale: float | None = None
     """U(-1, 1) times this is added to the joints at reset; None: the robot's default (the
-    hexapod: 0.1 closed loop, 0 open loop, the paper's PPO code's default; the paper's text
+    hexapod: 0.1 closed loop, 0 open loop, the lab's PPO code's default; the paper's text
     states no reset noise; the Ant: 0)."""
     contact: str = "any"
     """What a leg's contact flag (and so the descriptor) counts: "any" contact of its lower

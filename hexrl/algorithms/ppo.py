@@ -85,7 +85,7 @@ class PPOConfig(NetOptions):
     log_std_init: float = 0.0
     """The initial log-std of every action."""
     bootstrap_truncated: bool = False
-    """False (the paper's code): an episode's time limit is treated as terminal, no value is
+    """False (the lab's code): an episode's time limit is treated as terminal, no value is
     bootstrapped there. True: truncation bootstraps, which is correct for a time limit that
     the observation does not show."""
     normalize_observations: bool = True

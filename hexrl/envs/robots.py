@@ -91,7 +91,7 @@ HEXAPOD = Robot(
     episode_steps=333,
     # The lab's code's sign rule (hexapod-facts §2.1): +a for the hip pitch joints, -a otherwise.
     action_sign=(-1.0, 1.0, -1.0) * 6,
-    # The paper's PPO code's default (ppo_cpp `--rn`, hexapod-facts §3); the paper's text
+    # The lab's PPO code's default (ppo_cpp `--rn`, hexapod-facts §3); the paper's text
     # states none, and its MAP-Elites code is not public.
     reset_noise={"open_loop": 0.0, "closed_loop": 0.1},
     about="the lab's 18-joint hexapod model (assets/hexapod.xml): 5 s episodes of 15 ms steps",

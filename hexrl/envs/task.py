@@ -121,7 +121,7 @@ class LocomotionTask:
         controller: "open_loop" or "closed_loop".
         reset_noise_scale: the joint angles and velocities at reset get U(-1, 1) times this
             added; default the robot's (`Robot.reset_noise`; the hexapod's: 0.1 closed loop
-            and 0 open loop, the paper's PPO code's default).
+            and 0 open loop, the lab's PPO code's default).
         seed: seeds the reset noise. Env i draws from its own stream, so its episodes do not
             depend on N or on the other envs.
         starts: None (default), or K: env i draws from stream `i % K` instead, so its

@@ -16,7 +16,7 @@ algorithm:
   num_minibatches: 32
   num_epochs: 10
   learning_rate: 1.52e-5
-  clip_epsilon: 0.27059       # also the value-clipping range, as in the paper's code
+  clip_epsilon: 0.27059       # also the value-clipping range, as in the lab's code
   value_coeff: 0.5
   entropy_coeff: 0.0
   gamma: 0.99
@@ -24,7 +24,7 @@ algorithm:
   max_grad_norm: 0.5
   adam_eps: 1.0e-5
   log_std_init: 0.0
-  bootstrap_truncated: false  # the paper's code: the 5 s limit is terminal; true is correct
+  bootstrap_truncated: false  # the lab's code: the 5 s limit is terminal; true is correct
   normalize_observations: true
   normalize_rewards: true
   staggered_starts: true      # hexrl's: env i's first episode is cut at 333 - floor(333 i / 512)

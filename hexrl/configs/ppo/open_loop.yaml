@@ -14,7 +14,7 @@ algorithm:
   num_minibatches: 32
   num_epochs: 10
   learning_rate: 2.7175e-3
-  clip_epsilon: 0.08458       # also the value-clipping range, as in the paper's code
+  clip_epsilon: 0.08458       # also the value-clipping range, as in the lab's code
   value_coeff: 0.5
   entropy_coeff: 1.4938e-4
   gamma: 0.99
@@ -22,7 +22,7 @@ algorithm:
   max_grad_norm: 0.5
   adam_eps: 1.0e-5
   log_std_init: 0.0
-  bootstrap_truncated: false  # the paper's code: the 5 s limit is terminal; true is correct
+  bootstrap_truncated: false  # the lab's code: the 5 s limit is terminal; true is correct
   normalize_observations: true
   normalize_rewards: true
 checkpoint:

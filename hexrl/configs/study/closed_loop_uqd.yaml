@@ -1,7 +1,7 @@
 # The closed-loop comparison judged on what the policies do from noisy starts (hexrl's
 # addition; the paper's Discussion: "stochastic injection into MAP-Elites proves to be
 # troublesome"). Every closed-loop episode starts from a noisy pose (reset noise 0.1, the
-# paper's PPO code's default), and MAP-Elites keeps each elite on the strength of one such
+# lab's PPO code's default), and MAP-Elites keeps each elite on the strength of one such
 # episode. Here each run ends with every elite (PPO: its mean action; random search: its
 # best) re-run from the same seeded starts, and the `corrected` view reads the corrected
 # archive's best (Flageat & Cully's Uncertain QD). MAP-Elites with sampling evaluates each
