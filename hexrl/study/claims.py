@@ -47,10 +47,17 @@ class Verdict:
 
 @dataclass(frozen=True)
 class Context:
-    """What a claim reads: the study's statistics and the algorithms' labels."""
+    """What a claim reads: the study's statistics, the algorithms' labels and the unit of its
+    values (the task contract's `fitness_unit`: "m" for the robots, "" for a Gymnasium return)."""
 
     stats: dict[str, Any]
     labels: dict[str, str]
+    unit: str = ""
+
+    @property
+    def u(self) -> str:
+        """The unit as a suffix to a number: " m", or nothing."""
+        return f" {self.unit}" if self.unit else ""
 
     def phase(self, name: str) -> dict[str, Any] | None:
         return self.stats["phases"].get(name)
@@ -82,9 +89,12 @@ def kind(name: str, *, needs: tuple[str, ...] = (), pair: bool = True):
     return register
 
 
-def judge(claim: Claim, stats: dict[str, Any], labels: dict[str, str]) -> Verdict:
-    """The verdict on `claim` from a study's `stats`, with the claim's `note` after it."""
-    verdict = KINDS[claim.kind].judge(claim, Context(stats, labels))
+def judge(
+    claim: Claim, stats: dict[str, Any], labels: dict[str, str], *, unit: str = ""
+) -> Verdict:
+    """The verdict on `claim` from a study's `stats`, with the claim's `note` after it; `unit`
+    follows its numbers (`StudySpec.fitness`'s)."""
+    verdict = KINDS[claim.kind].judge(claim, Context(stats, labels, unit))
     if claim.note:
         return Verdict(verdict.outcome, f"{verdict.text} {claim.note.strip()}")
     return verdict
@@ -199,8 +209,8 @@ def greater(claim: Claim, ctx: Context) -> Verdict:
     ]
     w = st.wilcoxon(*zip(*pairs, strict=True)).pvalue if len(pairs) > 1 else math.nan
     numbers = (
-        f"{ctx.label(claim.a)} {number(ma)} m (`{va['metric']}`) vs {ctx.label(claim.b)} "
-        f"{number(mb)} m "
+        f"{ctx.label(claim.a)} {number(ma)}{ctx.u} (`{va['metric']}`) vs {ctx.label(claim.b)} "
+        f"{number(mb)}{ctx.u} "
         f"(`{vb['metric']}`) at {horizon:,} frames (medians, n = {len(a)} and {len(b)})"
     )
     u, cannot = _two_samples(claim, ctx, a, b, numbers)
@@ -248,8 +258,8 @@ def _spread(
     rel_a = iqr_a / abs(float(np.median(a)) or 1.0)
     rel_b = iqr_b / abs(float(np.median(b)) or 1.0)
     text = (
-        f"inter-quartile ranges of {what} at {at}: {ctx.label(claim.a)} {iqr_a:.3f} m, "
-        f"{ctx.label(claim.b)} {iqr_b:.3f} m ({rel_a:.2f} and {rel_b:.2f} of their medians; "
+        f"inter-quartile ranges of {what} at {at}: {ctx.label(claim.a)} {iqr_a:.3f}{ctx.u}, "
+        f"{ctx.label(claim.b)} {iqr_b:.3f}{ctx.u} ({rel_a:.2f} and {rel_b:.2f} of their medians; "
         f"n = {len(a)} and {len(b)}); Brown-Forsythe p = {p_value(bf)}, Fligner-Killeen "
         f"p = {p_value(fk)}.{reach}"
     )
@@ -269,9 +279,9 @@ def first_above(claim: Claim, ctx: Context) -> Verdict:
     at = sorted(set(first["frames"]))
     where = (
         f"the first logged `{view['metric']}` of {ctx.label(claim.a)} (at "
-        f"{', '.join(f'{f:,}' for f in at)} frames): median {number(first['median'])} m, "
+        f"{', '.join(f'{f:,}' for f in at)} frames): median {number(first['median'])}{ctx.u}, "
         f"quartiles {number(first['q1'])}-{number(first['q3'])}, n = {first['n']}, against "
-        f"{claim.threshold:g} m"
+        f"{claim.threshold:g}{ctx.u}"
     )
     d = [v - claim.threshold for v in values if v != claim.threshold]
     if 2.0 ** (1 - len(d)) >= ALPHA:
@@ -386,8 +396,8 @@ def overtakes(claim: Claim, ctx: Context) -> Verdict:
         f"medians of `{va['metric']}` / `{vb['metric']}`, Mann-Whitney at each mark, "
         "Holm-corrected across the marks: "
         + "; ".join(
-            f"at {f:,} frames {ctx.label(claim.a)} {ma:.3f} m vs {ctx.label(claim.b)} "
-            f"{mb:.3f} m (n = {na} and {nb}), p = {p_value(p)}"
+            f"at {f:,} frames {ctx.label(claim.a)} {ma:.3f}{ctx.u} vs {ctx.label(claim.b)} "
+            f"{mb:.3f}{ctx.u} (n = {na} and {nb}), p = {p_value(p)}"
             for (f, ma, mb, _, na, nb), p in zip(rows, adjusted, strict=True)
         )
         + ". "
@@ -442,14 +452,14 @@ def improves_longer(claim: Claim, ctx: Context) -> Verdict:
     what = (
         f"gains of `{va['metric']}` / `{vb['metric']}` from {grid[half]:,} to {grid[-1]:,} "
         f"frames: {ctx.label(claim.a)} median "
-        f"{number(float(np.median(ga)) if ga else None)} m, {ctx.label(claim.b)} "
-        f"{number(float(np.median(gb)) if gb else None)} m (n = {len(ga)} and {len(gb)})"
+        f"{number(float(np.median(ga)) if ga else None)}{ctx.u}, {ctx.label(claim.b)} "
+        f"{number(float(np.median(gb)) if gb else None)}{ctx.u} (n = {len(ga)} and {len(gb)})"
     )
     u, cannot = _two_samples(claim, ctx, ga, gb, what)
     if cannot is not None:
         return cannot
     medians = "; ".join(
-        f"at {grid[i]:,} frames {number(va['median'][i])} vs {number(vb['median'][i])} m"
+        f"at {grid[i]:,} frames {number(va['median'][i])} vs {number(vb['median'][i])}{ctx.u}"
         for i in _marks(grid, (0.25, 0.5, 1.0))
     )
     cross = _crossing(grid, va["median"], vb["median"])
@@ -476,7 +486,7 @@ def fewer_drops(claim: Claim, ctx: Context) -> Verdict:
         metrics[side] = view["metric"]
     ca, cb = counts["a"], counts["b"]
     what = (
-        f"drops of more than {claim.threshold:g} m between consecutive logs of "
+        f"drops of more than {claim.threshold:g}{ctx.u} between consecutive logs of "
         f"`{metrics['a']}` / `{metrics['b']}` up to {ctx.phase('final')['horizon']:,} frames: "
         f"{ctx.label(claim.a)} median {number(float(np.median(ca)), 1)} per run (total "
         f"{sum(ca):g}, runs with none {sum(c == 0 for c in ca)} of {len(ca)}), "
@@ -519,7 +529,7 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
         if len(ea) >= SPREAD_MIN and len(eb) >= SPREAD_MIN:
             s = spread(ea, eb)
             earlier.append(
-                f"at {f:,} frames IQRs {s['iqr_a']:.3f} vs {s['iqr_b']:.3f} m, "
+                f"at {f:,} frames IQRs {s['iqr_a']:.3f} vs {s['iqr_b']:.3f}{ctx.u}, "
                 f"Brown-Forsythe p = {p_value(s['brown_forsythe_p'])}"
             )
     return _spread(
@@ -564,7 +574,7 @@ def increases_with(claim: Claim, ctx: Context) -> Verdict:
     for x, y in pairs:
         groups.setdefault(x, []).append(y)
     by = ", ".join(
-        f"{x}: {float(np.median(v)):.3f} m (n = {len(v)})" for x, v in sorted(groups.items())
+        f"{x}: {float(np.median(v)):.3f}{ctx.u} (n = {len(v)})" for x, v in sorted(groups.items())
     )
     return _decide(
         float(p),
@@ -603,10 +613,10 @@ def all_below(claim: Claim, ctx: Context) -> Verdict:
     adjusted = holm([p for _, _, p in rows])
     ma = float(np.median(a))
     text = (
-        f"{ctx.label(claim.a)} {ma:.3f} m against {ctx.label(claim.b)}'s finalists at "
+        f"{ctx.label(claim.a)} {ma:.3f}{ctx.u} against {ctx.label(claim.b)}'s finalists at "
         f"{horizon:,} frames: "
         + "; ".join(
-            f"{c} {m:.3f} m, Holm p = {p_value(p)}"
+            f"{c} {m:.3f}{ctx.u}, Holm p = {p_value(p)}"
             for (c, m, _), p in zip(rows, adjusted, strict=True)
         )
         + "."

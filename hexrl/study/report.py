@@ -232,9 +232,9 @@ def render(
             "|---|---|---|",
         ]
         for claim in spec.claims:
-            lines.append(
-                f"| {claim.text} | {_paper_numbers(claim)} | {judge(claim, stats, labels)} |"
-            )
+            unit = spec.fitness(claim.a)[1]
+            verdict = judge(claim, stats, labels, unit=unit)
+            lines.append(f"| {claim.text} | {_paper_numbers(claim, unit)} | {verdict} |")
         lines += [
             "",
             f"Each verdict is decided by the test it names at alpha = {ALPHA}: supported or "
@@ -279,16 +279,17 @@ def _ci(entry: dict[str, Any], digits: int = 3) -> str:
     )
 
 
-def _paper_numbers(claim: Claim) -> str:
+def _paper_numbers(claim: Claim, unit: str) -> str:
+    u = f" {unit}" if unit else ""
     parts = []
     if claim.paper_a is not None and claim.paper_b is not None:
-        parts.append(f"{claim.paper_a:g} m vs {claim.paper_b:g} m")
+        parts.append(f"{claim.paper_a:g}{u} vs {claim.paper_b:g}{u}")
     if claim.paper_p is not None:
         parts.append(f"p = {claim.paper_p:g}")
     if claim.paper_n is not None:
         parts.append(f"n = {claim.paper_n}")
     if claim.threshold is not None and claim.kind == "first_above":
-        parts.append(f"above {claim.threshold:g} m")
+        parts.append(f"above {claim.threshold:g}{u}")
     if claim.low is not None:
         parts.append(f"{claim.low:g} to {claim.high:g} elites")
     if claim.paper_frames:

@@ -270,3 +270,14 @@ def test_tips_over_more_compares_the_fractions_upside_down():
     assert _verdict("tips_over_more", stats(upright, flipped), **fields) == "contradicted"
     assert _verdict("tips_over_more", stats([-0.9] + [0.9] * 9, upright), **fields) == "not shown"
     assert _verdict("tips_over_more", _final(_flat(HIGH), _flat(LOW)), **fields) == "not testable"
+
+
+def test_a_verdict_writes_the_studys_unit_after_its_numbers():
+    stats = _final(_flat(HIGH), _flat(LOW))
+    claim = Claim(kind="greater", a="map_elites", b="ppo")
+    metres = judge(claim, stats, LABELS, unit="m").text
+    assert f"MAP-Elites {np.median(HIGH):.3f} m (`" in metres
+    # a Gymnasium return has no unit: no stray "m" after its numbers
+    bare = judge(claim, stats, LABELS).text
+    assert f"MAP-Elites {np.median(HIGH):.3f} (`" in bare
+    assert " m " not in bare and " m," not in bare
