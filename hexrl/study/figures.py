@@ -113,7 +113,7 @@ def profile(
     stats: dict[str, Any], labels: dict[str, str], *, quantity: str, phase: str = "final"
 ) -> Figure:
     """Performance profiles (rliable's): the fraction of each algorithm's runs whose paper
-    metric ends above each distance, with its 95% bootstrap band."""
+    metric ends above each value, with its 95% bootstrap band."""
     data = stats["phases"][phase]["profile"]
     fig = Figure(figsize=(6.0, 4.2), layout="constrained")
     ax = fig.subplots()

@@ -221,7 +221,7 @@ def render(
             "probability that a run of a ends above a run of b (ties count half); both with "
             "percentile bootstrap intervals over runs (rliable's stratified bootstrap, with "
             "one task). The performance profile (figure `profile`) is the fraction of runs "
-            "above each distance.",
+            f"above each {spec.fitness(next(iter(spec.algorithms)))[0]}.",
             "",
         ]
     if spec.claims:
@@ -255,7 +255,8 @@ def render(
             + _marks_text(stats)
             + "; the paper's Fig. 2 left.",
             "profile": "Performance profiles at the final horizon: the fraction of runs above "
-            "each distance, with 95% bootstrap bands (rliable's; not in the paper).",
+            f"each {spec.fitness(next(iter(spec.algorithms)))[0]}, with 95% bootstrap bands "
+            "(rliable's; not in the paper).",
         }
         for key, path in made.items():
             lines += [f"![{key}]({path})", "", captions[key], ""]
