@@ -5,10 +5,12 @@ budget: laptop
 algorithms:
   map_elites:
     config: ../map_elites/closed_loop.yaml
+    algorithm: ''
     label: MAP-Elites
     metrics:
       paper: train/best_distance
       evaluated: eval/distance
+      corrected: corrected/fitness
     search:
       algorithm.mutation_rate:
         kind: uniform
@@ -54,10 +56,12 @@ algorithms:
         steps_per_env: null
   ppo:
     config: ../ppo/closed_loop.yaml
+    algorithm: ''
     label: PPO
     metrics:
       paper: train/distance_mean
       evaluated: eval/distance
+      corrected: corrected/fitness
     search:
       algorithm.learning_rate:
         kind: log_uniform
@@ -120,10 +124,12 @@ algorithms:
         steps_per_env: null
   random_search:
     config: ../random_search/closed_loop.yaml
+    algorithm: ''
     label: random search
     metrics:
       paper: train/best_distance
       evaluated: eval/distance
+      corrected: corrected/fitness
     search: {}
 claims:
 - kind: greater
@@ -138,6 +144,23 @@ claims:
   paper_b: 6.6
   paper_p: 0.0006
   paper_n: 20
+  threshold: null
+  low: null
+  high: null
+  param: null
+- kind: greater
+  text: "Closed loop, MAP-Elites ends above PPO (\xA74.2), judged on the corrected\
+    \ archive"
+  note: 'hexrl''s correction (the budgets with `reevaluation`): every elite''s median
+    over the same seeded noisy starts; PPO''s mean action over the same starts'
+  a: map_elites
+  b: ppo
+  metric: corrected
+  paper_frames: 1600000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
   threshold: null
   low: null
   high: null
@@ -225,6 +248,8 @@ budgets:
     log_every: 13320
     checkpoint_every: 10000
     threads_per_run: 1
+    reevaluation: null
+    reevaluation_every: null
     overrides:
       map_elites:
       - algorithm.batch_size=20
@@ -251,12 +276,45 @@ budgets:
     log_every: 333000
     checkpoint_every: 666000
     threads_per_run: 1
+    reevaluation: 8
+    reevaluation_every: null
     overrides: {}
     note: 'The paper''s selected configs (its Table 1) with 10 seeds each at 2 M frames
       per run (the paper: 20 seeds at 1.6 B, after 50 configs x 3 seeds at 533 M per
       algorithm, which does not fit here). The dry run''s first-steps speeds put it
       at about 40 minutes on 2 cores; evolved closed-loop gaits make more contacts
-      and run slower than random ones.'
+      and run slower than random ones, and each MAP-Elites run''s re-evaluation (every
+      elite from 8 starts) costs about as many frames again as its training.'
+  laptop_search:
+    search:
+      frames: 333000
+      configs:
+        map_elites: 8
+        ppo: 16
+        random_search: 1
+      replications:
+        map_elites: 2
+        ppo: 2
+        random_search: 2
+    final:
+      frames: 799200
+      select: best
+      top: 1
+      replications: 10
+    log_every: 133200
+    checkpoint_every: 399600
+    threads_per_run: 1
+    reevaluation: null
+    reevaluation_every: null
+    overrides: {}
+    note: 'The paper''s two phases at laptop size, about 50 minutes on 2 cores by
+      the dry run: 16 sampled PPO configs and 8 MAP-Elites configs (random search:
+      its one config) x 2 seeds at 333 k frames (MAP-Elites: its random start and
+      3 generations), then the best config of each by the search''s median on 10 fresh
+      seeds at 799 k frames (its random start and 10 generations) (the paper: 50 configs
+      x 3 seeds at 533 M per algorithm, then the best x 20 seeds at 1.6 B). The final
+      phase reports the search''s best config, not the best of several finalists on
+      the long horizon as the paper does (docs/study.md says why).'
   paper:
     search:
       frames: 533000000
@@ -276,8 +334,11 @@ budgets:
     log_every: 19980000
     checkpoint_every: 20000000
     threads_per_run: 1
+    reevaluation: 8
+    reevaluation_every: null
     overrides: {}
     note: "The paper's counts (\xA74.2): about 2,800 hours of this 2-core machine\
       \ by the dry run."
-study_dir: /work/main/results/closed_loop_laptop
-command: hexrl study configs/study/closed_loop.yaml budget=laptop study_dir=results/closed_loop_laptop
+overrides: []
+study_dir: /work/study_src/studies/closed_loop-laptop
+command: hexrl study configs/study/closed_loop.yaml budget=laptop

@@ -1,9 +1,10 @@
 algorithm:
-  collector: Collector
-  collector_workers: 2
   hidden:
   - 4
   - 5
+  collector: auto
+  collector_workers: 2
+  samples: 1
   bins: 4
   batch_size: 200
   initial_batches: 2
@@ -14,11 +15,13 @@ algorithm:
   sigma_iso: 0.01
   sigma_line: 0.2
   param_range: 1.0
+  low_spread: false
+  qd_offset: 0.0
   name: map_elites
 plugins: []
 seed: 1
 total_frames: 1998000
-run_dir: /work/main/results/closed_loop_laptop/final/map_elites/base/seed1
+run_dir: /work/study_src/studies/closed_loop-laptop/final/map_elites/base/seed1
 env:
   name: hexapod
   controller: closed_loop
@@ -42,6 +45,10 @@ checkpoint:
 evaluation:
   every: 333000
   episodes: 8
+  seed: 0
+reevaluation:
+  every: 1998000
+  samples: 8
   seed: 0
 early_stop:
   max_seconds: null

@@ -24,7 +24,7 @@ algorithm:
 plugins: []
 seed: 7
 total_frames: 1966080
-run_dir: /work/main/results/closed_loop_laptop/final/ppo/base/seed7
+run_dir: /work/study_src/studies/closed_loop-laptop/final/ppo/base/seed7
 env:
   name: hexapod
   controller: closed_loop
@@ -48,6 +48,10 @@ checkpoint:
 evaluation:
   every: 333000
   episodes: 8
+  seed: 0
+reevaluation:
+  every: 1966080
+  samples: 8
   seed: 0
 early_stop:
   max_seconds: null

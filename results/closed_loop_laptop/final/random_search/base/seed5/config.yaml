@@ -1,16 +1,17 @@
 algorithm:
-  collector: Collector
-  collector_workers: 2
   hidden:
   - 4
   - 5
+  collector: auto
+  collector_workers: 2
+  samples: 1
   population_size: 200
   param_range: 1.0
   name: random_search
 plugins: []
 seed: 5
 total_frames: 1998000
-run_dir: /work/main/results/closed_loop_laptop/final/random_search/base/seed5
+run_dir: /work/study_src/studies/closed_loop-laptop/final/random_search/base/seed5
 env:
   name: hexapod
   controller: closed_loop
@@ -34,6 +35,10 @@ checkpoint:
 evaluation:
   every: 333000
   episodes: 8
+  seed: 0
+reevaluation:
+  every: 1998000
+  samples: 8
   seed: 0
 early_stop:
   max_seconds: null
