@@ -314,6 +314,12 @@ def _budget_lines(spec: StudySpec, records: list[RunRecord], study_dir: Path) ->
         f"{wall / 3600:.2f} h in {len(sessions)} session(s), each run on "
         f"{spec.chosen.threads_per_run} physics thread(s).",
     ]
+    if spec.overrides:
+        lines.append(
+            "- Every run's config with the spec's overrides: "
+            + ", ".join(f"`{o}`" for o in spec.overrides)
+            + "."
+        )
     by_algorithm: dict[str, list[float]] = {}
     for r in finished:
         if r.result["frames_per_second"]:

@@ -208,3 +208,27 @@ def test_the_uqd_report_compares_the_losses_below_every_elite():
     assert [len(v) for v in losses.values()] == [10, 10]
     p = mannwhitneyu(*losses.values(), alternative="two-sided", method="exact").pvalue
     assert f"Mann-Whitney (exact) p = {p:.2g}," in report
+
+
+def test_without_reset_noise_the_corrected_archive_is_the_logged_one():
+    """With no reset noise every start is the same, so re-running each elite from the 8 seeded
+    starts gives back its logged fitness and descriptor: on every committed MAP-Elites run
+    without noise that was re-evaluated, the corrected archive equals the logged one bitwise (no
+    loss), and for it and random search the corrected best is the best found."""
+    checked = {"map_elites": 0, "random_search": 0}
+    for path in sorted(RESULTS.glob("*/final/*/*/seed*/metrics.jsonl")):
+        config = yaml.safe_load((path.parent / "config.yaml").read_text())
+        name = config["algorithm"]["name"]
+        if config["env"]["reset_noise_scale"] != 0 or name not in checked:
+            continue
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        rows = [row for row in rows if "corrected/fitness" in row]
+        for row in rows:
+            assert row["corrected/fitness"] == row["train/best_distance"], path
+            if name == "map_elites":
+                for key in ("num_elites", "coverage", "qd_score", "max_fitness", "mean_fitness"):
+                    assert row[f"corrected/{key}"] == row[f"archive/{key}"], (path, key)
+                assert row["corrected/qd_score_loss"] == 0.0
+        checked[name] += len(rows)
+    # results/closed_loop_noise0_laptop: 10 runs of each
+    assert checked["map_elites"] >= 10 and checked["random_search"] >= 10, checked
