@@ -56,8 +56,7 @@ class Context:
 
     @property
     def u(self) -> str:
-        """The unit as a suffix to a number: " m", or nothing."""
-        return f" {self.unit}" if self.unit else ""
+        return suffix(self.unit)
 
     def phase(self, name: str) -> dict[str, Any] | None:
         return self.stats["phases"].get(name)
@@ -110,6 +109,11 @@ def _finite(values: list[float | None]) -> list[float]:
 def number(x: float | None, digits: int = 3) -> str:
     """`x` with `digits` decimals; "n/a" for None or NaN (as reports print numbers)."""
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def suffix(unit: str) -> str:
+    """A unit as it follows a number: " m", or nothing for a unitless value."""
+    return f" {unit}" if unit else ""
 
 
 def p_value(x: float | None) -> str:

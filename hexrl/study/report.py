@@ -18,7 +18,7 @@ import numpy as np
 
 from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
-from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value
+from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value, suffix
 from hexrl.study.plan import Plan
 from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
@@ -141,6 +141,7 @@ def render(
 ) -> str:
     """The report's markdown."""
     labels = {name: spec.label(name) for name in spec.algorithms}
+    fitness = spec.fitness(next(iter(spec.algorithms)))[0]
     budget = spec.chosen
     lines = [f"# Study `{spec.name}`, budget `{spec.budget}`", ""]
     if budget.note:
@@ -221,7 +222,7 @@ def render(
             "probability that a run of a ends above a run of b (ties count half); both with "
             "percentile bootstrap intervals over runs (rliable's stratified bootstrap, with "
             "one task). The performance profile (figure `profile`) is the fraction of runs "
-            f"above each {spec.fitness(next(iter(spec.algorithms)))[0]}.",
+            f"above each {fitness}.",
             "",
         ]
     if spec.claims:
@@ -255,7 +256,7 @@ def render(
             + _marks_text(stats)
             + "; the paper's Fig. 2 left.",
             "profile": "Performance profiles at the final horizon: the fraction of runs above "
-            f"each {spec.fitness(next(iter(spec.algorithms)))[0]}, with 95% bootstrap bands "
+            f"each {fitness}, with 95% bootstrap bands "
             "(rliable's; not in the paper).",
         }
         for key, path in made.items():
@@ -281,7 +282,7 @@ def _ci(entry: dict[str, Any], digits: int = 3) -> str:
 
 
 def _paper_numbers(claim: Claim, unit: str) -> str:
-    u = f" {unit}" if unit else ""
+    u = suffix(unit)
     parts = []
     if claim.paper_a is not None and claim.paper_b is not None:
         parts.append(f"{claim.paper_a:g}{u} vs {claim.paper_b:g}{u}")
@@ -343,8 +344,7 @@ def _corrected_lines(
     found = corrected_archives(stats, records, study_dir)
     if found is None:
         return []
-    unit = spec.fitness(next(iter(found["algorithms"])))[1]
-    unit = f" {unit}" if unit else ""
+    unit = suffix(spec.fitness(next(iter(found["algorithms"])))[1])
     anchor, lowest, offsets = found["anchor"], found["lowest"], found["offsets"]
     rows = []
     for name, entry in found["algorithms"].items():
