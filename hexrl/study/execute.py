@@ -6,7 +6,8 @@ The driver only schedules and records; each run is an ordinary trainer run in a 
 threads = cores). Everything lives on disk (`hexrl.study.state`), so a study killed at any
 moment continues where it stopped when the same command runs again: `run_study` reads the
 plan, skips finished runs, resumes the others from their checkpoints, and plans the final
-phase once the search is done.
+phase once the search is done (and the runs a raised `final.top` or `final.replications` adds,
+`hexrl.study.state.extend_final`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from hexrl.study.state import (
     StudyError,
     check_base_configs,
     check_spec,
+    extend_final,
     is_finished,
     read_result,
     save_plan,
@@ -134,8 +136,15 @@ def run_study(
             failed = execute(study_dir, plan.phase("search"), recorder)
             if failed:
                 raise StudyError(f"{len(failed)} search runs failed: {failed} (see study.log)")
+            selected = select_configs(spec, study_dir, plan)
             if not plan.phase("final"):
-                plan = plan_final(spec, plan, select_configs(spec, study_dir, plan))
+                plan = plan_final(spec, plan, selected)
+                save_plan(plan_path, plan)
+            elif (extended := extend_final(spec, study_dir, plan, selected)) is not plan:
+                added = extended.runs[len(plan.runs) :]
+                recorder.grow(len(added), sum(r.total_frames for r in added))
+                recorder.write(f"final phase grown: {len(added)} runs added")
+                plan = extended
                 save_plan(plan_path, plan)
             failed = execute(study_dir, plan.phase("final"), recorder)
             if failed:

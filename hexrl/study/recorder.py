@@ -62,6 +62,12 @@ class Recorder:
         self.log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}\n")
         self.log.flush()
 
+    def grow(self, runs: int, frames: int) -> None:
+        """Counts `runs` more planned runs of `frames` in all (a grown final phase)."""
+        self.total_runs += runs
+        self.bar.total += frames
+        self._postfix()
+
     def running(self, frames_in_progress: int) -> None:
         self.bar.update(max(0, self._done_frames + frames_in_progress - self.bar.n))
 

@@ -138,9 +138,10 @@ class FinalPhase:
     """"best": the `top` configs of the search by median of the paper's metric; "base":
     the base configs (the paper's selected settings), whatever the search found."""
     top: int = 1
-    """Configs taken from the search per algorithm (all it has, if fewer)."""
+    """Configs taken from the search per algorithm (all it has, if fewer). A finished or
+    running study may raise it: the same command then runs the added finalists only."""
     replications: int = 20
-    """Runs per selected config."""
+    """Runs per selected config; raising it, like `top`, adds runs to a study."""
 
 
 @dataclass
@@ -278,7 +279,7 @@ def _fitness(base: str) -> tuple[str, str]:
     return fitness_name(env), fitness_unit(env)
 
 
-def _default_metrics(spec: StudySpec) -> None:
+def fill_defaults(spec: StudySpec) -> None:
     """Fills the metrics a spec leaves "" from each algorithm's env and class."""
     for name, entry in spec.algorithms.items():
         fitness, _ = spec.fitness(name)
@@ -318,7 +319,7 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> StudySpec:
         _check(spec)
     except ValueError as error:
         raise ConfigError(f"{' + '.join(s for s, _ in layers)}: {error}") from None
-    _default_metrics(spec)
+    fill_defaults(spec)
     return spec
 
 

@@ -81,7 +81,8 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
     full.pop("study_dir")
     if path.exists():
         recorded = yaml.safe_load(path.read_text())
-        theirs = {k: v for k, v in recorded.items() if k not in ("study_dir", "command")}
+        theirs = _with_defaults({k: v for k, v in recorded.items() if k != "command"}, spec)
+        theirs.pop("study_dir", None)
         mine = dict(full)
         # The budgets this study does not run plan none of its runs: editing them (a new
         # smoke size, a budget added) leaves the study the same one; so do its claims.
@@ -89,6 +90,9 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
             budgets = data.get("budgets", {})
             data["budgets"] = {spec.budget: budgets.get(spec.budget)}
             data.pop("claims", None)
+        grown = _grown_final(theirs["budgets"][spec.budget], mine["budgets"][spec.budget])
+        if grown:
+            mine["budgets"] = theirs["budgets"]
         if theirs != mine:
             differ = sorted(_differences(theirs, mine))
             raise StudyError(
@@ -96,12 +100,53 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
                 f"to continue it, run the command that started it (see {path}); "
                 "to start anew, pass another study_dir=... or delete the directory"
             )
-        if recorded.get("claims") != full.get("claims"):
+        if grown or recorded.get("claims") != full.get("claims"):
             data = {**recorded, "claims": full.get("claims")}
+            data["budgets"] = {**recorded["budgets"], spec.budget: full["budgets"][spec.budget]}
             write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
         return
     data = {**full, "study_dir": str(study_dir), "command": command}
     write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
+
+
+def _with_defaults(recorded: dict[str, Any], spec: StudySpec) -> dict[str, Any]:
+    """A recorded spec with the defaults of keys added to `StudySpec` since it was recorded,
+    filled as `load_spec` fills them for `spec` (they leave the study the same one); as
+    recorded if it no longer parses."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from hexrl.study.spec import fill_defaults
+
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(StudySpec), recorded)
+    except OmegaConfBaseException:
+        return dict(recorded)
+    theirs: StudySpec = OmegaConf.to_object(merged)
+    theirs.source = spec.source  # its configs are named relative to the same spec file
+    fill_defaults(theirs)
+    return spec_to_dict(theirs)
+
+
+GROWABLE = ("top", "replications")
+"""The final phase's keys a continued study may raise: more finalists, more seeds each."""
+
+
+def _grown_final(theirs: dict[str, Any] | None, mine: dict[str, Any] | None) -> bool:
+    """Whether budget `mine` differs from `theirs` only by raising the final phase's
+    `GROWABLE` keys (or by its note): the same study with more final runs, which a continued
+    study plans (`extend_final`)."""
+    if not theirs or not mine or theirs == mine:
+        return False
+    if theirs.get("final") is None or mine.get("final") is None:
+        return False
+
+    def without(budget: dict[str, Any]) -> dict[str, Any]:
+        final = {k: v for k, v in budget["final"].items() if k not in GROWABLE}
+        return {**{k: v for k, v in budget.items() if k != "note"}, "final": final}
+
+    raised = all(mine["final"].get(k, 0) >= theirs["final"].get(k, 0) for k in GROWABLE)
+    return raised and without(theirs) == without(mine)
 
 
 def read_study_dir(study_dir: Path) -> tuple[StudySpec, Plan]:
@@ -158,3 +203,47 @@ def check_base_configs(study_dir: Path, plan: Plan) -> None:
 def save_plan(path: Path, plan: Plan) -> None:
     """Writes `plan.json`, atomically."""
     write_atomic(path, lambda f: f.write(plan.to_json().encode()))
+
+
+def extend_final(
+    spec: StudySpec, study_dir: Path, plan: Plan, selected: dict[str, list[str]]
+) -> Plan:
+    """The plan with the final runs a grown final phase adds (`GROWABLE`), the planned ones
+    kept as they are; `plan` itself when nothing is added.
+
+    Raises:
+        StudyError: a planned final run is not one the spec plans now (another selection, other
+            overrides), or a base config edited since gives a finished run another config.
+    """
+    from hexrl.config import config_to_yaml, load_config
+    from hexrl.study.plan import plan_final
+
+    wanted = plan_final(spec, plan, selected)
+    planned = {r.run_dir: r for r in plan.phase("final")}
+    if set(planned) == {r.run_dir for r in wanted.phase("final")}:
+        return plan
+    new = {r.run_dir: r for r in wanted.phase("final")}
+    for run_dir, run in planned.items():
+        again = new.get(run_dir)
+        if again is None or {**vars(again), "base_sha256": ""} != {**vars(run), "base_sha256": ""}:
+            raise StudyError(
+                f"{study_dir}: the final run {run_dir} is not one the spec plans now; a study "
+                "may only add finalists and seeds to its final phase (budgets' final.top and "
+                "final.replications)"
+            )
+        if again.base_sha256 != run.base_sha256 and is_finished(study_dir, run):
+            # An edit to a base config since: the runs it adds must be the finished runs'
+            # kind, so the finished run's own config is the judge.
+            kept = load_config(study_dir / run_dir / "config.yaml", [f"run_dir={again.run_dir}"])
+            if config_to_yaml(kept) != config_to_yaml(
+                load_config(
+                    again.base_path(study_dir), [*again.overrides, f"run_dir={again.run_dir}"]
+                )
+            ):
+                raise StudyError(
+                    f"the base config {run.base_config} changed since {study_dir}'s final "
+                    f"runs were planned, and now gives {run_dir} another config; restore it "
+                    "to add final runs, or start anew in another study_dir"
+                )
+    runs = [*plan.runs, *(r for d, r in new.items() if d not in planned)]
+    return Plan(runs, wanted.selected)

@@ -21,6 +21,7 @@ from hexrl.study.plan import (
 from hexrl.study.spec import SearchParam
 
 SPECS = Path(__file__).parents[2] / "configs" / "study"
+OPEN = SPECS / "open_loop.yaml"
 
 
 def test_a_spec_and_a_seed_give_the_same_configs():
@@ -124,3 +125,60 @@ def test_spec_overrides_reach_every_run_and_no_reevaluation_leaves_no_corrected_
     assert {e.metrics.corrected for e in plain.algorithms.values()} == {None}
     plan = plan_final(plain, plan_search(plain), {n: [BASE] for n in plain.algorithms})
     assert not any(o.startswith("reevaluation.") for r in plan.runs for o in r.overrides)
+
+
+def test_a_grown_final_phase_adds_runs_and_keeps_the_planned_ones(tmp_path):
+    import dataclasses
+
+    from hexrl.study.state import StudyError, extend_final
+
+    spec = load_spec(OPEN, ["budget=laptop_search", f"study_dir={tmp_path}"])
+    search = plan_search(spec)
+    plan = plan_final(spec, search, {"ppo": ["c008"], "map_elites": ["c003"]})
+    grown = dataclasses.replace(spec.chosen.final, top=2, replications=11)
+    spec2 = dataclasses.replace(
+        spec, budgets={**spec.budgets, spec.budget: dataclasses.replace(spec.chosen, final=grown)}
+    )
+    selected = {"ppo": ["c008", "c006"], "map_elites": ["c003", "c000"]}
+    extended = extend_final(spec2, tmp_path, plan, selected)
+    assert extended.runs[: len(plan.runs)] == plan.runs
+    added = extended.runs[len(plan.runs) :]
+    assert len(added) == 2 * 11 + 2 * 1  # two new finalists, and an 11th seed of the first two
+    assert {r.config_id for r in added} == {"c008", "c006", "c003", "c000"}
+    assert extended.selected == selected
+    assert extend_final(spec, tmp_path, plan, {"ppo": ["c008"], "map_elites": ["c003"]}) is plan
+    with pytest.raises(StudyError, match="final run final/ppo/c008/seed2 is not one the spec"):
+        extend_final(spec2, tmp_path, plan, {"ppo": ["c006"], "map_elites": ["c003"]})
+
+
+def test_a_grown_final_phase_refuses_a_base_config_that_changes_a_finished_run(tmp_path):
+    import dataclasses
+    import json
+
+    from hexrl.config import config_to_yaml
+    from hexrl.study.state import StudyError, extend_final
+
+    specs = tmp_path / "specs"
+    (specs / "ppo").mkdir(parents=True)
+    base = specs / "ppo" / "open_loop.yaml"
+    base.write_text((SPECS.parent / "ppo" / "open_loop.yaml").read_text())
+    text = OPEN.read_text().replace("config: ../ppo/", f"config: {specs}/ppo/")
+    (specs / "study.yaml").write_text(text.replace("config: ../", f"config: {SPECS.parent}/"))
+    spec = load_spec(specs / "study.yaml", ["budget=laptop_search", f"study_dir={tmp_path}"])
+    plan = plan_final(spec, plan_search(spec), {"ppo": ["c008"], "map_elites": ["c003"]})
+    finished = plan.phase("final")[0]
+    (tmp_path / finished.run_dir).mkdir(parents=True)
+    (tmp_path / finished.run_dir / "config.yaml").write_text(
+        config_to_yaml(finished.config(tmp_path))
+    )
+    (tmp_path / finished.run_dir / "result.json").write_text(json.dumps({"frames": 0}))
+    grown = dataclasses.replace(spec.chosen.final, top=2)
+    spec2 = dataclasses.replace(
+        spec, budgets={**spec.budgets, spec.budget: dataclasses.replace(spec.chosen, final=grown)}
+    )
+    selected = {"ppo": ["c008", "c006"], "map_elites": ["c003", "c000"]}
+    base.write_text(base.read_text() + "# a comment changes the file, not the runs\n")
+    assert len(extend_final(spec2, tmp_path, plan, selected).runs) > len(plan.runs)
+    base.write_text(base.read_text().replace("gamma: 0.99", "gamma: 0.98"))
+    with pytest.raises(StudyError, match=r"ppo/open_loop.yaml changed since .* gives final/ppo"):
+        extend_final(spec2, tmp_path, plan, selected)

@@ -273,3 +273,49 @@ def test_a_variant_names_its_registered_algorithm_and_its_config_must_run_it(tmp
     wrong = load_spec(path)
     with pytest.raises(ConfigError, match=r"runs algorithm 'random_search', the entry's is"):
         plan_final(wrong, plan_search(wrong), {n: [BASE] for n in wrong.algorithms})
+
+
+def test_a_continued_study_may_raise_its_final_top_and_replications_only(tmp_path):
+    import dataclasses
+
+    import yaml
+
+    from hexrl.study.state import StudyError, check_spec
+
+    spec = load_spec(OPEN, ["budget=laptop_search"])
+    check_spec(tmp_path, spec, "hexrl study open_loop.yaml budget=laptop_search")
+
+    def final(**changes):
+        budget = dataclasses.replace(
+            spec.chosen, final=dataclasses.replace(spec.chosen.final, **changes)
+        )
+        return dataclasses.replace(spec, budgets={**spec.budgets, spec.budget: budget})
+
+    check_spec(tmp_path, final(top=4, replications=12), "hexrl study ... (again)")
+    recorded = yaml.safe_load((tmp_path / "spec.yaml").read_text())
+    assert recorded["budgets"]["laptop_search"]["final"]["top"] == 4
+    assert recorded["budgets"]["laptop_search"]["final"]["replications"] == 12
+    assert recorded["command"] == "hexrl study open_loop.yaml budget=laptop_search"
+    with pytest.raises(
+        StudyError, match=r"keys that differ: \['budgets.laptop_search.final.top'\]"
+    ):
+        check_spec(tmp_path, final(top=2, replications=12), "")
+    with pytest.raises(StudyError, match=r"differ: \['budgets.laptop_search.final.frames'\]"):
+        check_spec(tmp_path, final(top=4, replications=12, frames=999_000), "")
+
+
+def test_a_study_recorded_before_a_spec_key_existed_continues(tmp_path):
+    import yaml
+
+    from hexrl.study.state import check_spec
+
+    spec = load_spec(OPEN, ["budget=laptop"])
+    check_spec(tmp_path, spec, "hexrl study open_loop.yaml budget=laptop")
+    path = tmp_path / "spec.yaml"
+    recorded = yaml.safe_load(path.read_text())
+    del recorded["overrides"]  # as a spec.yaml written before these keys were added
+    for entry in recorded["algorithms"].values():
+        del entry["algorithm"]
+        del entry["metrics"]["corrected"]
+    path.write_text(yaml.safe_dump(recorded, sort_keys=False))
+    check_spec(tmp_path, spec, "")  # raises if the defaults did not fill in
