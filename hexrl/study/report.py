@@ -427,7 +427,7 @@ def _table1(
     searched = spec.chosen.search is not None and spec.chosen.final.select == "best"
     lines = ["## Selected configs (the paper's Table 1)", ""]
     if searched:
-        lines += [*_selection_rule(spec), ""]
+        lines += [*_selection_rule(spec, stats, labels), ""]
         lines += [
             "| algorithm | config | values the search picked | the base config's "
             "(the paper's Table 1) |",
@@ -464,17 +464,39 @@ def _table1(
     return [*lines, ""]
 
 
-def _selection_rule(spec: StudySpec) -> list[str]:
+def _selection_rule(spec: StudySpec, stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
     final = spec.chosen.final
     which = "config" if final.top == 1 else f"{final.top} configs"
-    return [
+    lines = [
         f"The rule (hexrl's): each algorithm's best {which} by the search's median of the "
         f"paper's metric at the search's horizon ({spec.chosen.search.frames:,} frames), run "
         f"on {final.replications} fresh seeds at {final.frames:,}; the first of them is "
-        "reported. The paper's rule (§4.1) runs the search's best 4 on the long horizon and "
-        'reports "the single best performing configuration on the long horizon", which '
-        'hexrl does not implement (docs/study.md, "Which config is reported").',
+        "reported, so the runs compared did not also choose it. The paper's rule (§4.1) runs "
+        "the search's best 4 on the long horizon and reports \"the single best performing "
+        'configuration on the long horizon", chosen by the runs it reports (docs/study.md, '
+        '"Which config is reported").'
     ]
+    picks = []
+    configs = stats["phases"]["final"].get("configs", {})
+    for name, reported in stats["phases"]["final"]["algorithms"].items():
+        medians = {c: float(np.nanmedian(v)) for c, v in configs.get(name, {}).items() if v}
+        if len(medians) < 2:
+            continue
+        best = max(sorted(medians), key=lambda c: medians[c])
+        ours, u = reported["config_id"], suffix(spec.fitness(name)[1])
+        picks.append(
+            f"{labels[name]} {best} ({medians[best]:.3f}{u}"
+            + ("" if best == ours else f"; the reported {ours}: {medians[ours]:.3f}{u}")
+            + ")"
+        )
+    if picks:
+        lines[0] += (
+            " By the paper's rule, on these runs (the finalists' medians of the paper's metric "
+            f"at {stats['phases']['final']['horizon']:,} frames), it would be: "
+            + "; ".join(picks)
+            + "."
+        )
+    return lines
 
 
 def _resolved_config(path: Path) -> Any:

@@ -238,6 +238,30 @@ def test_a_study_directory_holding_another_spec_is_refused(smoke, capsys):
     assert (smoke / "spec.yaml").read_text() == before
 
 
+def test_a_grown_final_phase_runs_only_the_added_finalists(smoke, tmp_path):
+    from hexrl.study import load_spec
+    from hexrl.study.plan import Plan, plan_final, plan_search
+
+    study_dir = tmp_path / "grown"
+    shutil.copytree(smoke, study_dir, ignore=shutil.ignore_patterns(".lock", "driver.json"))
+    finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
+    out = _study(OPEN, "budget=smoke", "budgets.smoke.final.top=2", f"study_dir={study_dir}")
+    assert "final phase grown: 4 runs added" in (study_dir / "study.log").read_text(), out.stderr
+    for run_dir, files in finished.items():
+        assert _files(run_dir) == files, f"{run_dir} was touched again"
+    plan = Plan.from_json((study_dir / "plan.json").read_text())
+    spec = load_spec(OPEN, ["budget=smoke", "budgets.smoke.final.top=2", f"study_dir={study_dir}"])
+    fresh = plan_final(spec, plan_search(spec), plan.selected)
+    key = lambda r: {**vars(r), "base_sha256": ""}  # noqa: E731
+    assert sorted(map(str, map(key, plan.runs))) == sorted(map(str, map(key, fresh.runs)))
+    assert all(
+        len(ids) == (1 if name == "random_search" else 2) for name, ids in plan.selected.items()
+    )
+    report = (study_dir / "report.md").read_text()
+    assert "By the paper's rule, on these runs" in report
+    assert "the final phase ran 1 config of PPO" not in report
+
+
 def test_two_drivers_on_one_study_refuse(smoke, capsys):
     with study_lock(smoke):  # an flock: a second open file, even in this process, is refused
         err = _refused(capsys, OPEN, "budget=smoke", f"study_dir={smoke}")
