@@ -142,6 +142,23 @@ claims:
   low: null
   high: null
   param: null
+- kind: greater
+  text: "Closed loop, MAP-Elites ends above PPO (\xA74.2), judged on the corrected\
+    \ archive"
+  note: 'hexrl''s correction (the budgets with `reevaluation`): every elite''s median
+    over the same seeded noisy starts; PPO''s mean action over the same starts'
+  a: map_elites
+  b: ppo
+  metric: corrected
+  paper_frames: 1600000000
+  paper_a: null
+  paper_b: null
+  paper_p: null
+  paper_n: null
+  threshold: null
+  low: null
+  high: null
+  param: null
 - kind: elites_above
   text: "MAP-Elites' archives hold 3 to 25 controllers above PPO's median (\xA74.2,\
     \ Fig. 1 right)"
@@ -271,20 +288,24 @@ budgets:
     final:
       frames: 799200
       select: best
-      top: 1
+      top: 3
       replications: 10
     log_every: 133200
     checkpoint_every: 399600
     threads_per_run: 1
+    reevaluation: null
+    reevaluation_every: null
     overrides: {}
-    note: 'The paper''s two phases at laptop size, about 50 minutes on 2 cores by
-      the dry run: 16 sampled PPO configs and 8 MAP-Elites configs (random search:
-      its one config) x 2 seeds at 333 k frames (MAP-Elites: its random start and
-      3 generations), then the best config of each by the search''s median on 10 fresh
-      seeds at 799 k frames (its random start and 10 generations) (the paper: 50 configs
-      x 3 seeds at 533 M per algorithm, then the best x 20 seeds at 1.6 B). The final
-      phase reports the search''s best config, not the best of several finalists on
-      the long horizon as the paper does (docs/study.md says why).'
+    note: 'The paper''s two phases at laptop size: 16 sampled PPO configs and 8 MAP-Elites
+      configs (random search: its one config) x 2 seeds at 333 k frames (MAP-Elites:
+      its random start and 3 generations), then the best 3 configs of each by the
+      search''s median on 10 fresh seeds at 799 k frames (its random start and 10
+      generations) (the paper: 50 configs x 3 seeds at 533 M per algorithm, then the
+      best x 20 seeds at 1.6 B). The report compares the first of the 3 (the search''s
+      best, chosen on runs the comparison does not use); docs/study.md says why it
+      does not report the best on the long horizon, as the paper does. The study first
+      ran with 1 finalist each (1.5 hours) and was then continued with 3 (the same
+      command).'
   paper:
     search:
       frames: 533000000

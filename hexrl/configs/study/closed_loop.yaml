@@ -109,19 +109,20 @@ budgets:
     reevaluation: 8               # the corrected view: each run's end from 8 seeded starts
   laptop_search:
     note: >-
-      The paper's two phases at laptop size, about 50 minutes on 2 cores by the dry run:
-      16 sampled PPO configs and 8 MAP-Elites configs (random search: its one config) x 2
-      seeds at 333 k frames (MAP-Elites: its random start and 3 generations), then the best
-      config of each by the search's median on 10 fresh seeds at 799 k frames (its random
-      start and 10 generations) (the paper: 50 configs x 3 seeds at 533 M per
-      algorithm, then the best x 20 seeds at 1.6 B). The final phase reports the search's best
-      config, not the best of several finalists on the long horizon as the paper does
-      (docs/study.md says why).
+      The paper's two phases at laptop size: 16 sampled PPO configs and 8 MAP-Elites configs
+      (random search: its one config) x 2 seeds at 333 k frames (MAP-Elites: its random start
+      and 3 generations), then the best 3 configs of each by the search's median on 10 fresh
+      seeds at 799 k frames (its random start and 10 generations) (the paper: 50 configs x 3
+      seeds at 533 M per algorithm, then the best x 20 seeds at 1.6 B). The report compares
+      the first of the 3 (the search's best, chosen on runs the comparison does not use);
+      docs/study.md says why it does not report the best on the long horizon, as the paper
+      does. The study first ran with 1 finalist each (1.5 hours) and was then continued with
+      3 (the same command).
     search:
       frames: 333_000
       configs: {map_elites: 8, ppo: 16, random_search: 1}
       replications: {map_elites: 2, ppo: 2, random_search: 2}
-    final: {frames: 799_200, select: best, top: 1, replications: 10}
+    final: {frames: 799_200, select: best, top: 3, replications: 10}
     log_every: 133_200            # 2 generations of 200 (the random start), then every 2
     checkpoint_every: 399_600
   paper:
