@@ -27,8 +27,10 @@ from hexrl.study.state import (
     check_base_configs,
     check_spec,
     extend_final,
+    final_grew,
     is_finished,
     read_result,
+    record_budget,
     save_plan,
     study_lock,
 )
@@ -136,16 +138,18 @@ def run_study(
             failed = execute(study_dir, plan.phase("search"), recorder)
             if failed:
                 raise StudyError(f"{len(failed)} search runs failed: {failed} (see study.log)")
-            selected = select_configs(spec, study_dir, plan)
             if not plan.phase("final"):
-                plan = plan_final(spec, plan, selected)
+                plan = plan_final(spec, plan, select_configs(spec, study_dir, plan))
                 save_plan(plan_path, plan)
-            elif (extended := extend_final(spec, study_dir, plan, selected)) is not plan:
+            elif final_grew(spec, plan):
+                selected = select_configs(spec, study_dir, plan)
+                extended = extend_final(spec, study_dir, plan, selected)
                 added = extended.runs[len(plan.runs) :]
                 recorder.grow(len(added), sum(r.total_frames for r in added))
                 recorder.write(f"final phase grown: {len(added)} runs added")
                 plan = extended
                 save_plan(plan_path, plan)
+            record_budget(study_dir, spec)  # a raised final phase, once planned
             failed = execute(study_dir, plan.phase("final"), recorder)
             if failed:
                 raise StudyError(f"{len(failed)} final runs failed: {failed} (see study.log)")

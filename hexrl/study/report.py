@@ -467,36 +467,43 @@ def _table1(
 def _selection_rule(spec: StudySpec, stats: dict[str, Any], labels: dict[str, str]) -> list[str]:
     final = spec.chosen.final
     which = "config" if final.top == 1 else f"{final.top} configs"
-    lines = [
+    text = (
         f"The rule (hexrl's): each algorithm's best {which} by the search's median of the "
         f"paper's metric at the search's horizon ({spec.chosen.search.frames:,} frames), run "
         f"on {final.replications} fresh seeds at {final.frames:,}; the first of them is "
-        "reported, so the runs compared did not also choose it. The paper's rule (§4.1) runs "
-        "the search's best 4 on the long horizon and reports \"the single best performing "
-        'configuration on the long horizon", chosen by the runs it reports (docs/study.md, '
-        '"Which config is reported").'
-    ]
+        "reported, so the runs compared did not also choose it. The paper's rule differs by "
+        "experiment: open loop (§4.1) it runs its search's best 4 on the long horizon and "
+        'reports "the single best performing configuration on the long horizon", chosen by '
+        'the runs it reports; closed loop (§4.2) it takes "the best-performing configuration" '
+        'of the search, as hexrl does (docs/study.md, "Which config is reported").'
+    )
     picks = []
     configs = stats["phases"]["final"].get("configs", {})
     for name, reported in stats["phases"]["final"]["algorithms"].items():
-        medians = {c: float(np.nanmedian(v)) for c, v in configs.get(name, {}).items() if v}
+        ours, u = reported["config_id"], suffix(spec.fitness(name)[1])
+        values = {
+            c: [x for x in v if x is not None and math.isfinite(x)]
+            for c, v in configs.get(name, {}).items()
+        }
+        n = len(values.get(ours, []))
+        # Configs with as many finished runs as the reported one (a growing study's others
+        # are partial), each by its median.
+        medians = {c: float(np.median(v)) for c, v in values.items() if n and len(v) == n}
         if len(medians) < 2:
             continue
         best = max(sorted(medians), key=lambda c: medians[c])
-        ours, u = reported["config_id"], suffix(spec.fitness(name)[1])
         picks.append(
             f"{labels[name]} {best} ({medians[best]:.3f}{u}"
             + ("" if best == ours else f"; the reported {ours}: {medians[ours]:.3f}{u}")
-            + ")"
+            + f"; of {len(medians)}, n = {n} each)"
         )
     if picks:
-        lines[0] += (
-            " By the paper's rule, on these runs (the finalists' medians of the paper's metric "
-            f"at {stats['phases']['final']['horizon']:,} frames), it would be: "
-            + "; ".join(picks)
-            + "."
+        text += (
+            " By the open-loop rule, the best of these finalists by their medians of the "
+            f"paper's metric at {stats['phases']['final']['horizon']:,} frames (chosen by "
+            "the runs it then reports) would be: " + "; ".join(picks) + "."
         )
-    return lines
+    return [text]
 
 
 def _resolved_config(path: Path) -> Any:

@@ -138,8 +138,8 @@ class FinalPhase:
     """"best": the `top` configs of the search by median of the paper's metric; "base":
     the base configs (the paper's selected settings), whatever the search found."""
     top: int = 1
-    """Configs taken from the search per algorithm (all it has, if fewer). A finished or
-    running study may raise it: the same command then runs the added finalists only."""
+    """Configs taken from the search per algorithm (all it has, if fewer). A stopped or
+    finished study may raise it: the same command then runs the added finalists only."""
     replications: int = 20
     """Runs per selected config; raising it, like `top`, adds runs to a study."""
 

@@ -71,7 +71,8 @@ def study_lock(study_dir: Path):
 def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
     """Records the spec in a new study directory, or checks that it is the one recorded (all
     of it but the budgets the study does not run, and the claims: those the report tests,
-    which a continued study takes from `spec`).
+    which a continued study takes from `spec`). A raised final phase (`GROWABLE`) passes;
+    `record_budget` records it once its runs are planned.
 
     Raises:
         StudyError: the directory holds another study's spec.
@@ -100,13 +101,23 @@ def check_spec(study_dir: Path, spec: StudySpec, command: str) -> None:
                 f"to continue it, run the command that started it (see {path}); "
                 "to start anew, pass another study_dir=... or delete the directory"
             )
-        if grown or recorded.get("claims") != full.get("claims"):
+        if recorded.get("claims") != full.get("claims"):
             data = {**recorded, "claims": full.get("claims")}
-            data["budgets"] = {**recorded["budgets"], spec.budget: full["budgets"][spec.budget]}
             write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
         return
     data = {**full, "study_dir": str(study_dir), "command": command}
     write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
+
+
+def record_budget(study_dir: Path, spec: StudySpec) -> None:
+    """Records `spec`'s budget in `STUDY_DIR/spec.yaml` where it differs (a final phase raised
+    and planned: `extend_final`), the other budgets as recorded."""
+    path = study_dir / "spec.yaml"
+    recorded = yaml.safe_load(path.read_text())
+    mine = spec_to_dict(spec)["budgets"][spec.budget]
+    if recorded["budgets"].get(spec.budget) != mine:
+        data = {**recorded, "budgets": {**recorded["budgets"], spec.budget: mine}}
+        write_atomic(path, lambda f: f.write(yaml.safe_dump(data, sort_keys=False).encode()))
 
 
 def _with_defaults(recorded: dict[str, Any], spec: StudySpec) -> dict[str, Any]:
@@ -116,15 +127,17 @@ def _with_defaults(recorded: dict[str, Any], spec: StudySpec) -> dict[str, Any]:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
+    from hexrl.config import ConfigError
     from hexrl.study.spec import fill_defaults
 
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(StudySpec), recorded)
-    except OmegaConfBaseException:
-        return dict(recorded)
-    theirs: StudySpec = OmegaConf.to_object(merged)
-    theirs.source = spec.source  # its configs are named relative to the same spec file
-    fill_defaults(theirs)
+        theirs: StudySpec = OmegaConf.to_object(
+            OmegaConf.merge(OmegaConf.structured(StudySpec), recorded)
+        )
+        theirs.source = spec.source  # its configs are named relative to the same spec file
+        fill_defaults(theirs)
+    except (OmegaConfBaseException, ConfigError, OSError):
+        return dict(recorded)  # compared as recorded: any difference is reported
     return spec_to_dict(theirs)
 
 
@@ -134,8 +147,8 @@ GROWABLE = ("top", "replications")
 
 def _grown_final(theirs: dict[str, Any] | None, mine: dict[str, Any] | None) -> bool:
     """Whether budget `mine` differs from `theirs` only by raising the final phase's
-    `GROWABLE` keys (or by its note): the same study with more final runs, which a continued
-    study plans (`extend_final`)."""
+    `GROWABLE` keys, or by its note alone: the same study (with more final runs, which a
+    continued study plans: `extend_final`)."""
     if not theirs or not mine or theirs == mine:
         return False
     if theirs.get("final") is None or mine.get("final") is None:
@@ -218,6 +231,13 @@ def extend_final(
     from hexrl.config import config_to_yaml, load_config
     from hexrl.study.plan import plan_final
 
+    for name, ids in plan.selected.items():
+        if selected.get(name, [])[: len(ids)] != ids:
+            raise StudyError(
+                f"{study_dir}: the search now ranks {name}'s configs {selected.get(name)}, "
+                f"the final phase was planned for {ids}: a grown final phase adds finalists "
+                "after the planned ones, so the reported config stays the same"
+            )
     wanted = plan_final(spec, plan, selected)
     planned = {r.run_dir: r for r in plan.phase("final")}
     if set(planned) == {r.run_dir for r in wanted.phase("final")}:
@@ -247,3 +267,17 @@ def extend_final(
                 )
     runs = [*plan.runs, *(r for d, r in new.items() if d not in planned)]
     return Plan(runs, wanted.selected)
+
+
+def final_grew(spec: StudySpec, plan: Plan) -> bool:
+    """Whether `spec`'s final phase plans more configs or seeds than `plan`'s holds (a raised
+    `final.top` or `final.replications`), so the search's selection is read again."""
+    final, search = spec.chosen.final, plan.phase("search")
+    for name in spec.algorithms:
+        configs = {r.config_id for r in search if r.algorithm == name}
+        wanted = 1 if final.select == "base" else min(final.top, len(configs))
+        ids = plan.selected.get(name, [])
+        runs = [r for r in plan.phase("final") if r.algorithm == name]
+        if len(ids) < wanted or len(runs) < len(ids) * final.replications:
+            return True
+    return False

@@ -147,8 +147,15 @@ def test_a_grown_final_phase_adds_runs_and_keeps_the_planned_ones(tmp_path):
     assert {r.config_id for r in added} == {"c008", "c006", "c003", "c000"}
     assert extended.selected == selected
     assert extend_final(spec, tmp_path, plan, {"ppo": ["c008"], "map_elites": ["c003"]}) is plan
-    with pytest.raises(StudyError, match="final run final/ppo/c008/seed2 is not one the spec"):
-        extend_final(spec2, tmp_path, plan, {"ppo": ["c006"], "map_elites": ["c003"]})
+    fewer = dataclasses.replace(spec.chosen.final, replications=9)
+    spec3 = dataclasses.replace(
+        spec, budgets={**spec.budgets, spec.budget: dataclasses.replace(spec.chosen, final=fewer)}
+    )
+    with pytest.raises(StudyError, match="final run final/ppo/c008/seed11 is not one the spec"):
+        extend_final(spec3, tmp_path, plan, {"ppo": ["c008"], "map_elites": ["c003"]})
+    # A selection that would change the reported config (the first) is refused.
+    with pytest.raises(StudyError, match=r"ranks ppo's configs \['c006', 'c008'\]"):
+        extend_final(spec2, tmp_path, plan, {"ppo": ["c006", "c008"], "map_elites": ["c003"]})
 
 
 def test_a_grown_final_phase_refuses_a_base_config_that_changes_a_finished_run(tmp_path):

@@ -280,7 +280,8 @@ def test_a_continued_study_may_raise_its_final_top_and_replications_only(tmp_pat
 
     import yaml
 
-    from hexrl.study.state import StudyError, check_spec
+    from hexrl.study.spec import spec_to_dict
+    from hexrl.study.state import StudyError, check_spec, record_budget
 
     spec = load_spec(OPEN, ["budget=laptop_search"])
     check_spec(tmp_path, spec, "hexrl study open_loop.yaml budget=laptop_search")
@@ -291,8 +292,13 @@ def test_a_continued_study_may_raise_its_final_top_and_replications_only(tmp_pat
         )
         return dataclasses.replace(spec, budgets={**spec.budgets, spec.budget: budget})
 
-    check_spec(tmp_path, final(top=4, replications=12), "hexrl study ... (again)")
+    grown = final(top=4, replications=12)
+    check_spec(tmp_path, grown, "hexrl study ... (again)")
     recorded = yaml.safe_load((tmp_path / "spec.yaml").read_text())
+    assert recorded["budgets"]["laptop_search"]["final"]["top"] == 3  # until its runs are planned
+    record_budget(tmp_path, grown)
+    recorded = yaml.safe_load((tmp_path / "spec.yaml").read_text())
+    assert recorded["budgets"]["smoke"] == spec_to_dict(spec)["budgets"]["smoke"]
     assert recorded["budgets"]["laptop_search"]["final"]["top"] == 4
     assert recorded["budgets"]["laptop_search"]["final"]["replications"] == 12
     assert recorded["command"] == "hexrl study open_loop.yaml budget=laptop_search"

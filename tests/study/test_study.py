@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from scipy import stats as st
 
 from hexrl.cli import main
@@ -250,15 +251,18 @@ def test_a_grown_final_phase_runs_only_the_added_finalists(smoke, tmp_path):
     for run_dir, files in finished.items():
         assert _files(run_dir) == files, f"{run_dir} was touched again"
     plan = Plan.from_json((study_dir / "plan.json").read_text())
+    before = json.loads((smoke / "plan.json").read_text())["selected"]
+    assert {name: ids[:1] for name, ids in plan.selected.items()} == before
     spec = load_spec(OPEN, ["budget=smoke", "budgets.smoke.final.top=2", f"study_dir={study_dir}"])
     fresh = plan_final(spec, plan_search(spec), plan.selected)
-    key = lambda r: {**vars(r), "base_sha256": ""}  # noqa: E731
-    assert sorted(map(str, map(key, plan.runs))) == sorted(map(str, map(key, fresh.runs)))
+    assert sorted(map(str, map(vars, plan.runs))) == sorted(map(str, map(vars, fresh.runs)))
+    recorded = yaml.safe_load((study_dir / "spec.yaml").read_text())
+    assert recorded["budgets"]["smoke"]["final"]["top"] == 2
     assert all(
         len(ids) == (1 if name == "random_search" else 2) for name, ids in plan.selected.items()
     )
     report = (study_dir / "report.md").read_text()
-    assert "By the paper's rule, on these runs" in report
+    assert "By the open-loop rule, the best of these finalists" in report
     assert "the final phase ran 1 config of PPO" not in report
 
 

@@ -114,10 +114,10 @@ budgets:
       and 3 generations), then the best 3 configs of each by the search's median on 10 fresh
       seeds at 799 k frames (its random start and 10 generations) (the paper: 50 configs x 3
       seeds at 533 M per algorithm, then the best x 20 seeds at 1.6 B). The report compares
-      the first of the 3 (the search's best, chosen on runs the comparison does not use);
-      docs/study.md says why it does not report the best on the long horizon, as the paper
-      does. The study first ran with 1 finalist each (1.5 hours) and was then continued with
-      3 (the same command).
+      the first of the 3 (the search's best, as the paper's closed-loop rule takes it) and
+      names the best of the 3 on the long horizon (the paper's open-loop rule). The study
+      first ran with 1 finalist each (1.5 hours) and was then continued with 3 (the same
+      command).
     search:
       frames: 333_000
       configs: {map_elites: 8, ppo: 16, random_search: 1}
