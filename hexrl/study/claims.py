@@ -102,7 +102,8 @@ def judge(
 # --- helpers -------------------------------------------------------------------------------
 
 
-def _finite(values: list[float | None]) -> list[float]:
+def finite(values: list[float | None]) -> list[float]:
+    """The values that are numbers (None and NaN, a run without that value, left out)."""
     return [float(v) for v in values if v is not None and math.isfinite(v)]
 
 
@@ -204,7 +205,7 @@ def greater(claim: Claim, ctx: Context) -> Verdict:
     final = ctx.phase("final")
     horizon = final["horizon"]
     va, vb = _view(ctx, "final", claim.a, claim.metric), _view(ctx, "final", claim.b, claim.metric)
-    a, b = _finite(va["horizon"]["values"]), _finite(vb["horizon"]["values"])
+    a, b = finite(va["horizon"]["values"]), finite(vb["horizon"]["values"])
     ma, mb = float(np.median(a)) if a else math.nan, float(np.median(b)) if b else math.nan
     pairs = [
         (x, y)
@@ -236,7 +237,7 @@ def narrower(claim: Claim, ctx: Context) -> Verdict:
         return missing
     horizon = ctx.phase("final")["horizon"]
     va, vb = _view(ctx, "final", claim.a, claim.metric), _view(ctx, "final", claim.b, claim.metric)
-    a, b = _finite(va["horizon"]["values"]), _finite(vb["horizon"]["values"])
+    a, b = finite(va["horizon"]["values"]), finite(vb["horizon"]["values"])
     return _spread(
         claim,
         ctx,
@@ -279,7 +280,7 @@ def first_above(claim: Claim, ctx: Context) -> Verdict:
         return missing
     view = _view(ctx, "final", claim.a, claim.metric)
     first = view["first"]
-    values = _finite(first.get("values", []))
+    values = finite(first.get("values", []))
     at = sorted(set(first["frames"]))
     where = (
         f"the first logged `{view['metric']}` of {ctx.label(claim.a)} (at "
@@ -317,7 +318,7 @@ def elites_above(claim: Claim, ctx: Context) -> Verdict:
             f"{ctx.label(claim.a)} kept no elites, or {ctx.label(claim.b)} logged no paper metric.",
         )
     medians = [c for c in entry["median"] if c is not None]
-    counts = _finite((entry.get("runs") or [[]])[-1]) if entry.get("runs") else []
+    counts = finite((entry.get("runs") or [[]])[-1]) if entry.get("runs") else []
     if not medians or not counts:
         return Verdict(
             "not testable",
@@ -380,7 +381,7 @@ def overtakes(claim: Claim, ctx: Context) -> Verdict:
     marks = _marks(grid, (0.25, 0.5, 1.0))
     rows = []
     for i in marks:
-        a, b = _finite(va["runs"][i]), _finite(vb["runs"][i])
+        a, b = finite(va["runs"][i]), finite(vb["runs"][i])
         if len(a) < 1 or len(b) < 1:
             return Verdict("not testable", f"no runs at {grid[i]:,} frames.")
         u = mann_whitney(a, b)
@@ -445,7 +446,7 @@ def improves_longer(claim: Claim, ctx: Context) -> Verdict:
     gains = {}
     for side in ("a", "b"):
         view = _view(ctx, "final", getattr(claim, side), claim.metric)
-        gains[side] = _finite(
+        gains[side] = finite(
             [
                 y - x if x is not None and y is not None else None
                 for x, y in zip(view["runs"][half], view["runs"][-1], strict=True)
@@ -524,12 +525,12 @@ def narrower_configs(claim: Claim, ctx: Context) -> Verdict:
     if claim.a not in configs or claim.b not in configs:
         return Verdict("not testable", "the search did not sample both algorithms.")
     marks = search["configs"]["frames"]
-    a = _finite([c["medians"][-1] for c in configs[claim.a]["configs"]])
-    b = _finite([c["medians"][-1] for c in configs[claim.b]["configs"]])
+    a = finite([c["medians"][-1] for c in configs[claim.a]["configs"]])
+    b = finite([c["medians"][-1] for c in configs[claim.b]["configs"]])
     earlier = []
     for i, f in enumerate(marks[:-1]):
-        ea = _finite([c["medians"][i] for c in configs[claim.a]["configs"]])
-        eb = _finite([c["medians"][i] for c in configs[claim.b]["configs"]])
+        ea = finite([c["medians"][i] for c in configs[claim.a]["configs"]])
+        eb = finite([c["medians"][i] for c in configs[claim.b]["configs"]])
         if len(ea) >= SPREAD_MIN and len(eb) >= SPREAD_MIN:
             s = spread(ea, eb)
             earlier.append(
@@ -606,10 +607,10 @@ def all_below(claim: Claim, ctx: Context) -> Verdict:
             f"the final phase ran {len(finalists)} config of {ctx.label(claim.b)}; the "
             "claim needs 2 or more finalists (a budget with a search and `top` of 2 or more).",
         )
-    a = _finite(_view(ctx, "final", claim.a, claim.metric)["horizon"]["values"])
+    a = finite(_view(ctx, "final", claim.a, claim.metric)["horizon"]["values"])
     rows = []
     for config, values in sorted(finalists.items()):
-        b = _finite(values)
+        b = finite(values)
         u, cannot = _two_samples(claim, ctx, a, b, f"finalist {config}")
         if cannot is not None:
             return cannot
@@ -648,7 +649,7 @@ def tips_over_more(claim: Claim, ctx: Context) -> Verdict:
         name = getattr(claim, side)
         if name not in final["algorithms"]:
             return Verdict("not testable", f"the study's final phase ran no {ctx.label(name)}.")
-        ups = _finite(final["algorithms"][name].get("final_up", []))
+        ups = finite(final["algorithms"][name].get("final_up", []))
         if not ups:
             return Verdict(
                 "not testable",

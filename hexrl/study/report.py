@@ -18,7 +18,7 @@ import numpy as np
 
 from hexrl.checkpoint import write_atomic
 from hexrl.study import figures, machine
-from hexrl.study.claims import ALPHA, frames_text, judge, number, p_value, suffix
+from hexrl.study.claims import ALPHA, finite, frames_text, judge, number, p_value, suffix
 from hexrl.study.plan import Plan
 from hexrl.study.results import RunRecord, read_study, write_results_csv
 from hexrl.study.spec import Claim, StudySpec
@@ -399,8 +399,8 @@ def _loss_test(spec: StudySpec, found: dict[str, Any], unit: str) -> str:
 
 
 def _median(values: list[float], digits: int) -> str:
-    finite = [v for v in values if math.isfinite(v)]
-    return f"{float(np.median(finite)):,.{digits}f}" if finite else "-"
+    numbers = finite(values)
+    return f"{float(np.median(numbers)):,.{digits}f}" if numbers else "-"
 
 
 def _driver_sessions(study_dir: Path) -> list[tuple[float, float]]:
@@ -481,10 +481,7 @@ def _selection_rule(spec: StudySpec, stats: dict[str, Any], labels: dict[str, st
     configs = stats["phases"]["final"].get("configs", {})
     for name, reported in stats["phases"]["final"]["algorithms"].items():
         ours, u = reported["config_id"], suffix(spec.fitness(name)[1])
-        values = {
-            c: [x for x in v if x is not None and math.isfinite(x)]
-            for c, v in configs.get(name, {}).items()
-        }
+        values = {c: finite(v) for c, v in configs.get(name, {}).items()}
         n = len(values.get(ours, []))
         # Configs with as many finished runs as the reported one (a growing study's others
         # are partial), each by its median.

@@ -254,12 +254,10 @@ def extend_final(
         if again.base_sha256 != run.base_sha256 and is_finished(study_dir, run):
             # An edit to a base config since: the runs it adds must be the finished runs'
             # kind, so the finished run's own config is the judge.
-            kept = load_config(study_dir / run_dir / "config.yaml", [f"run_dir={again.run_dir}"])
-            if config_to_yaml(kept) != config_to_yaml(
-                load_config(
-                    again.base_path(study_dir), [*again.overrides, f"run_dir={again.run_dir}"]
-                )
-            ):
+            kept = load_config(
+                study_dir / run_dir / "config.yaml", [f"run_dir={study_dir / run_dir}"]
+            )
+            if config_to_yaml(kept) != config_to_yaml(again.config(study_dir)):
                 raise StudyError(
                     f"the base config {run.base_config} changed since {study_dir}'s final "
                     f"runs were planned, and now gives {run_dir} another config; restore it "
