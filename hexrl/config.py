@@ -368,15 +368,21 @@ def _algorithm_name(layers: list[tuple[str, dict]]) -> tuple[str, str]:
 
 def _validate(layers: list[tuple[str, dict]]) -> RunConfig:
     name, _ = _algorithm_name(layers)
-    merged: DictConfig = OmegaConf.structured(RunConfig(algorithm=algorithm_section(name)()))
-    for source, data in layers:
-        data = _integral_floats_to_int(data, RunConfig, name)
-        try:
-            merged = OmegaConf.merge(merged, data)
-        except ConfigKeyError as error:
-            raise ConfigError(f"{source}: {_unknown_key(error, merged)}") from None
-        except OmegaConfBaseException as error:
-            raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
+    schema: DictConfig = OmegaConf.structured(RunConfig(algorithm=algorithm_section(name)()))
+    datas = [_integral_floats_to_int(data, RunConfig, name) for _, data in layers]
+    try:
+        # Every layer in one merge: each merge copies the whole config, and a merge per layer
+        # was half of load_config's time (a study plans a config per run).
+        merged = OmegaConf.merge(schema, *datas)
+    except OmegaConfBaseException:
+        merged = schema  # the layers again, one at a time, to name the one at fault
+        for (source, _), data in zip(layers, datas, strict=True):
+            try:
+                merged = OmegaConf.merge(merged, data)
+            except ConfigKeyError as error:
+                raise ConfigError(f"{source}: {_unknown_key(error, merged)}") from None
+            except OmegaConfBaseException as error:
+                raise ConfigError(f"{source}: {error.full_key}: {first_line(error)}") from None
     where = " + ".join(source for source, data in layers if data)
     sections = {}
     for f in dataclasses.fields(RunConfig):

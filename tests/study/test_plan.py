@@ -189,3 +189,32 @@ def test_a_grown_final_phase_refuses_a_base_config_that_changes_a_finished_run(t
     base.write_text(base.read_text().replace("gamma: 0.99", "gamma: 0.98"))
     with pytest.raises(StudyError, match=r"ppo/open_loop.yaml changed since .* gives final/ppo"):
         extend_final(spec2, tmp_path, plan, selected)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
+def test_every_shipped_budget_plans_runs_whose_configs_validate(name, tmp_path):
+    """Each packaged spec at each of its budgets, one sampled config per searched algorithm:
+    its search runs and a final phase of it (of the base where nothing is searched) make valid
+    run configs, with the budget's overrides applied (few of them run end to end in tests)."""
+    budgets = load_spec(SPECS / f"{name}.yaml").budgets
+    for budget, entry in budgets.items():
+        # One config per searched algorithm: the others differ in sampled values alone.
+        one = [
+            f"budgets.{budget}.search.configs.{a}=1"
+            for a in (entry.search.configs if entry.search else ())
+        ]
+        spec = load_spec(SPECS / f"{name}.yaml", [f"budget={budget}", *one])
+        search = plan_search(spec)
+        first = {a: [r.config_id for r in search.runs if r.algorithm == a][:1] or [BASE]
+                 for a in spec.algorithms}  # fmt: skip
+        plan = plan_final(spec, search, first)
+        seen = set()
+        for run in plan.runs:
+            if (run.phase, run.algorithm) in seen:
+                continue  # the seeds of one config differ in the seed alone
+            seen.add((run.phase, run.algorithm))
+            config = run.config(tmp_path)
+            assert config.total_frames == run.total_frames, (budget, run.run_dir)
+            name_of = spec.algorithms[run.algorithm].algorithm or run.algorithm
+            assert config.algorithm.name == name_of, (budget, run.run_dir)
+        assert {a for _, a in seen} == set(spec.algorithms), budget
