@@ -1,5 +1,6 @@
 """Smoke studies end to end on a local Ray: runs, results, statistics, figures, report, a
-driver killed with SIGKILL and restarted, and the study's refusals."""
+driver killed with SIGKILL and restarted, and the study's refusals. The uninterrupted smoke
+study is the one notebooks/05_study_laptop.ipynb runs: the notebook runs here, once."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -23,6 +26,7 @@ from scipy import stats as st
 from hexrl.cli import main
 from hexrl.study.local_ray import TOKEN
 from hexrl.study.state import study_lock
+from tests._notebooks import run_notebook
 
 SPECS = Path(__file__).parents[2] / "configs" / "study"
 OPEN = str(SPECS / "open_loop.yaml")
@@ -46,12 +50,23 @@ def _refused(capsys, *args: str) -> str:
     return capsys.readouterr().err
 
 
+NOTEBOOK = "05_study_laptop.ipynb"
+"""The tutorial whose study is the smoke fixture's: its knobs' budget is smoke, on 2 cores."""
+
+
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory) -> Path:
-    """The open-loop smoke study, run once, uninterrupted."""
-    study_dir = tmp_path_factory.mktemp("smoke") / "open"
-    _study(OPEN, "budget=smoke", f"study_dir={study_dir}")
-    return study_dir
+def smoke() -> Iterator[Path]:
+    """The open-loop smoke study, run once, uninterrupted: by notebooks/05_study_laptop.ipynb
+    (`run_study` in its kernel, the study `hexrl study configs/study/open_loop.yaml` runs),
+    whose outputs `run_notebook` checks as tests/test_notebooks.py does the other notebooks'."""
+    tmp = Path(tempfile.mkdtemp(prefix="nb"))  # short: Ray's socket paths go under it
+    try:
+        files = run_notebook(NOTEBOOK, tmp)
+        (study_dir,) = {p.parent for p in files if p.parent.name == "open_loop-smoke"}
+        assert study_dir.is_relative_to(tmp)
+        yield study_dir
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _files(run_dir: Path) -> dict[str, tuple[int, str]]:
