@@ -143,7 +143,12 @@ def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
     batch = N * 40  # 40 steps of each env: the first episodes are cut at 84, 167 and 250
 
     def make():
-        return make_ppo(staggered_starts=True, compile=True, frames_per_batch=batch)
+        # Minibatches of 16 with an entropy bonus: the graph the test above compiled first, which
+        # Inductor's cache hands back instead of compiling it again (seconds on a cold machine).
+        return make_ppo(
+            staggered_starts=True, compile=True, frames_per_batch=batch, num_minibatches=10,
+            entropy_coeff=0.01,
+        )  # fmt: skip
 
     class Crash(hexrl.hooks.Hook):
         def pre_steps_log(self, trainer):
@@ -167,9 +172,9 @@ def test_a_staggered_compiled_run_resumes_bitwise(make_ppo, tmp_path):
 
 @pytest.mark.gpu
 def test_staggered_starts_run_on_a_gpu_env():
-    pytest.importorskip("mujoco_warp")
-    if not torch.cuda.is_available():
+    if not torch.cuda.is_available():  # before the import, which takes seconds
         pytest.skip("needs an NVIDIA GPU")
+    pytest.importorskip("mujoco_warp")
     from torchrl.envs import TransformedEnv
 
     from hexrl.envs import StaggeredStarts
