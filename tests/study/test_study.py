@@ -69,6 +69,10 @@ def smoke() -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+_DRIVER_FILES = shutil.ignore_patterns(".lock", "driver.json")
+"""What a copy of a study leaves out: its driver's, which a copy's driver writes anew."""
+
+
 def _files(run_dir: Path) -> dict[str, tuple[int, str]]:
     return {
         str(p.relative_to(run_dir)): (
@@ -190,7 +194,14 @@ def test_results_csv_gives_the_statistics_back_with_scipy(smoke):
 def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_stats(
     smoke, tmp_path
 ):
-    study_dir = tmp_path / "killed"
+    # The smoke study as its driver left it after the search: the final phase's runs, and
+    # what the study writes at its end, not there yet (the search's runs are finished runs
+    # the driver must leave alone, as those it finishes itself before the kill).
+    study_dir = Path(shutil.copytree(smoke, tmp_path / "killed", ignore=_DRIVER_FILES))
+    shutil.rmtree(study_dir / "final")
+    shutil.rmtree(study_dir / "figures")
+    for name in ("stats.json", "results.csv", "report.md"):
+        (study_dir / name).unlink()
     args = [sys.executable, "-m", "hexrl", "study", OPEN, "budget=smoke", f"study_dir={study_dir}"]
     driver = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     # A guard against a hung driver, not a timing: the loop waits on the files the runs write.
@@ -205,7 +216,7 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
 
     token = None
     while True:
-        while len(list(study_dir.glob("*/*/*/*/result.json"))) < 3 or not midway():
+        while not list(study_dir.glob("final/*/*/*/result.json")) or not midway():
             assert time.time() < deadline and driver.poll() is None, "no runs finished in time"
             time.sleep(0.05)
         # Freeze the study, then look again: a run seen midway may have ended before the
@@ -233,7 +244,7 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     resumed = set(midway())
     assert resumed, "no run was caught between checkpoints"
     finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
-    assert len(finished) >= 3
+    assert len(finished) >= 10 + 1  # the search's, and a final run the killed driver ended
     _study(OPEN, "budget=smoke", f"study_dir={study_dir}")
     for run_dir, files in finished.items():
         assert _files(run_dir) == files, f"{run_dir} was touched again"
@@ -243,7 +254,7 @@ def test_a_killed_driver_restarts_without_redoing_runs_and_ends_with_the_same_st
     assert (study_dir / "stats.json").read_text() == (smoke / "stats.json").read_text()
     assert _token_pids(token) == [], "processes of the killed driver's Ray are still running"
     sessions = json.loads((study_dir / "sessions.json").read_text())
-    assert len(sessions) == 2 and all(s["end"] >= s["start"] for s in sessions)
+    assert len(sessions) == 1 + 2 and all(s["end"] >= s["start"] for s in sessions)
 
 
 def test_a_study_directory_holding_another_spec_is_refused(smoke, capsys):
@@ -259,7 +270,7 @@ def test_a_grown_final_phase_runs_only_the_added_finalists(smoke, tmp_path):
     from hexrl.study.plan import Plan, plan_final, plan_search
 
     study_dir = tmp_path / "grown"
-    shutil.copytree(smoke, study_dir, ignore=shutil.ignore_patterns(".lock", "driver.json"))
+    shutil.copytree(smoke, study_dir, ignore=_DRIVER_FILES)
     finished = {p.parent: _files(p.parent) for p in study_dir.glob("*/*/*/*/result.json")}
     out = _study(OPEN, "budget=smoke", "budgets.smoke.final.top=2", f"study_dir={study_dir}")
     assert "final phase grown: 4 runs added" in (study_dir / "study.log").read_text(), out.stderr
