@@ -56,9 +56,10 @@ NOTEBOOK = "05_study_laptop.ipynb"
 
 @pytest.fixture(scope="module")
 def smoke() -> Iterator[Path]:
-    """The open-loop smoke study, run once, uninterrupted: by notebooks/05_study_laptop.ipynb
-    (`run_study` in its kernel, the study `hexrl study configs/study/open_loop.yaml` runs),
-    whose outputs `run_notebook` checks as tests/test_notebooks.py does the other notebooks'."""
+    """The open-loop smoke study, run once, uninterrupted, by notebooks/05_study_laptop.ipynb:
+    `run_study` in its kernel runs the study `hexrl study configs/study/open_loop.yaml` does
+    (the same stats.json), and `run_notebook` checks the notebook's outputs as
+    tests/test_notebooks.py does the other notebooks'."""
     tmp = Path(tempfile.mkdtemp(prefix="nb"))  # short: Ray's socket paths go under it
     try:
         files = run_notebook(NOTEBOOK, tmp)
