@@ -23,6 +23,9 @@ EXPECTED = {
     "05_study_laptop.ipynb": ["16 runs", "report.md", "Mann-Whitney"],
 }
 IMAGES = ("image/png", "text/html")  # pictures, and embedded videos
+STUDY_NOTEBOOK = "05_study_laptop.ipynb"
+"""Run by tests/study/test_study.py as its smoke fixture, not by tests/test_notebooks.py: its
+study (budget smoke, on 2 cores) is the open-loop smoke study."""
 
 
 def _text(output) -> str:

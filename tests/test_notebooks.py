@@ -23,17 +23,15 @@ from pathlib import Path
 
 import pytest
 
-from tests._notebooks import EXPECTED, NOTEBOOKS, ROOT, run_notebook
+from tests._notebooks import EXPECTED, NOTEBOOKS, ROOT, STUDY_NOTEBOOK, run_notebook
 
 nbformat = pytest.importorskip("nbformat")
 
 NAMES = sorted(EXPECTED)
-SHARED = "05_study_laptop.ipynb"
-"""Run by tests/study/test_study.py as its fixture: its study is the open-loop smoke study."""
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [n for n in NAMES if n != SHARED])
+@pytest.mark.parametrize("name", [n for n in NAMES if n != STUDY_NOTEBOOK])
 def test_notebook_runs_top_to_bottom(name):
     tmp = Path(tempfile.mkdtemp(prefix="nb"))
     try:
@@ -68,9 +66,3 @@ def test_readme_links_every_notebook():
     readme = (ROOT / "README.md").read_text()
     for name in NAMES:
         assert f"(notebooks/{name})" in readme, f"README.md does not link notebooks/{name}"
-
-
-def test_the_study_notebook_runs_as_the_study_tests_fixture():
-    from tests.study import test_study
-
-    assert test_study.NOTEBOOK == SHARED

@@ -26,7 +26,7 @@ from scipy import stats as st
 from hexrl.cli import main
 from hexrl.study.local_ray import TOKEN
 from hexrl.study.state import study_lock
-from tests._notebooks import run_notebook
+from tests._notebooks import STUDY_NOTEBOOK, run_notebook
 
 SPECS = Path(__file__).parents[2] / "configs" / "study"
 OPEN = str(SPECS / "open_loop.yaml")
@@ -50,10 +50,6 @@ def _refused(capsys, *args: str) -> str:
     return capsys.readouterr().err
 
 
-NOTEBOOK = "05_study_laptop.ipynb"
-"""The tutorial whose study is the smoke fixture's: its knobs' budget is smoke, on 2 cores."""
-
-
 @pytest.fixture(scope="module")
 def smoke() -> Iterator[Path]:
     """The open-loop smoke study, run once, uninterrupted, by notebooks/05_study_laptop.ipynb:
@@ -62,7 +58,7 @@ def smoke() -> Iterator[Path]:
     tests/test_notebooks.py does the other notebooks'."""
     tmp = Path(tempfile.mkdtemp(prefix="nb"))  # short: Ray's socket paths go under it
     try:
-        files = run_notebook(NOTEBOOK, tmp)
+        files = run_notebook(STUDY_NOTEBOOK, tmp)
         (study_dir,) = {p.parent for p in files if p.parent.name == "open_loop-smoke"}
         assert study_dir.is_relative_to(tmp)
         yield study_dir
